@@ -1,0 +1,91 @@
+//! Progress reporting and cooperative cancellation shared by every pipeline stage.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+/// A stage of the pipeline, as reported in progress.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stage {
+    /// Checking the request and building the map.
+    Validate,
+    /// Differential Evolution over the band angle.
+    De,
+    /// The corridor W0 and the velocity map W.
+    Velocity,
+    /// Arrival times from the goal over W.
+    Arrival,
+    /// Gradient descent and the path's metrics.
+    Path,
+    /// Finished.
+    Done,
+}
+
+/// The work was cancelled at a checkpoint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("cancelled")]
+pub struct Cancelled;
+
+type ProgressFn = dyn Fn(Stage, f64) + Send + Sync;
+
+/// Handed to every stage: where to report progress and how to learn of a cancel.
+///
+/// Cloning is cheap; clones share the flag and the callback.
+#[derive(Clone, Default)]
+pub struct Control {
+    cancel: Arc<AtomicBool>,
+    progress: Option<Arc<ProgressFn>>,
+}
+
+impl std::fmt::Debug for Control {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Control")
+            .field("cancelled", &self.is_cancelled())
+            .finish()
+    }
+}
+
+impl Control {
+    /// A control with no progress callback and a fresh cancel flag.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Report progress to `f` as (stage, fraction of that stage in [0, 1]).
+    pub fn with_progress(mut self, f: impl Fn(Stage, f64) + Send + Sync + 'static) -> Self {
+        self.progress = Some(Arc::new(f));
+        self
+    }
+
+    /// Share an existing cancel flag (the job store owns it).
+    pub fn with_cancel_flag(mut self, flag: Arc<AtomicBool>) -> Self {
+        self.cancel = flag;
+        self
+    }
+
+    /// Ask the work to stop at its next checkpoint.
+    pub fn cancel(&self) {
+        self.cancel.store(true, Ordering::Relaxed);
+    }
+
+    /// Whether a cancel was asked for.
+    pub fn is_cancelled(&self) -> bool {
+        self.cancel.load(Ordering::Relaxed)
+    }
+
+    /// A checkpoint: `Err(Cancelled)` once a cancel was asked for.
+    pub fn checkpoint(&self) -> Result<(), Cancelled> {
+        if self.is_cancelled() {
+            Err(Cancelled)
+        } else {
+            Ok(())
+        }
+    }
+
+    /// Report progress of `stage`.
+    pub fn report(&self, stage: Stage, fraction: f64) {
+        if let Some(f) = &self.progress {
+            f(stage, fraction.clamp(0.0, 1.0));
+        }
+    }
+}

@@ -1,0 +1,1 @@
+//! Zigzag bands for one angle, the cost Ct(α), and coverage metrics.

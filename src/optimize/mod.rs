@@ -1,0 +1,1 @@
+//! Differential Evolution, generic over the objective.

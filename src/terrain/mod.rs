@@ -1,0 +1,1 @@
+//! The grid map: indexing, DEM readers, synthetic terrain, obstacles, georeferencing.
