@@ -498,13 +498,23 @@ fn timing_of_a_trivial_1d_run() {
     };
     let par = median_us(&|| minimize(f, &bounds, &paper(), &control).unwrap());
     let ser = median_us(&|| minimize_serial(f, &bounds, &paper(), &control).unwrap());
+    // Planning jobs run on a rayon pool: there, par_iter needs no hand-off from an
+    // outside thread to the pool.
+    let inside = rayon::ThreadPoolBuilder::new()
+        .build()
+        .unwrap()
+        .install(|| median_us(&|| minimize(f, &bounds, &paper(), &control).unwrap()));
     println!(
-        "600 evaluations, {} rayon threads: parallel median {:.0} µs (p10 {:.0}, p90 {:.0}); \
-         serial median {:.0} µs (p10 {:.0}, p90 {:.0})",
+        "600 evaluations, {} rayon threads, median (p10, p90) µs: parallel from outside \
+         the pool {:.0} ({:.0}, {:.0}); parallel from a pool thread {:.0} ({:.0}, {:.0}); \
+         serial {:.0} ({:.0}, {:.0})",
         rayon::current_num_threads(),
         par.0,
         par.1,
         par.2,
+        inside.0,
+        inside.1,
+        inside.2,
         ser.0,
         ser.1,
         ser.2
