@@ -1,1 +1,10 @@
 //! Zigzag bands for one angle, the cost Ct(α), and coverage metrics.
+
+pub mod metrics;
+pub mod zigzag;
+
+pub use metrics::{footprint_coverage, notch_length, outside_length, strip_coverage};
+pub use zigzag::{cost, zigzag, Arc, Band, Zigzag, MAX_ARC_SEGMENTS, MAX_BANDS, MIN_ARC_SEGMENTS};
+
+#[cfg(test)]
+mod tests;
