@@ -577,7 +577,7 @@ fn check_extents_against_geo(poly: &[[f64; 2]], alpha: f64, d: f64) -> Result<()
     use geo::{Area, BooleanOps, LineString, Polygon};
     let mut strips = Vec::new();
     let frame = super::zigzag::layout(poly, alpha, d, &mut strips).expect("valid polygon");
-    let (u, n) = axes(alpha);
+    let (u, _) = axes(alpha);
     let to_geo = |pts: &[[f64; 2]]| {
         Polygon::new(
             LineString::new(pts.iter().map(|p| Coord { x: p[0], y: p[1] }).collect()),
