@@ -378,3 +378,288 @@ impl Field<'_> {
         path.push(q);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fmm::{arrival_times, point_source};
+
+    /// Times from a point `goal` (cell units) over `speed` with unit cells.
+    fn times_from(shape: Shape, speed: &[f64], goal: [f64; 3]) -> Vec<f64> {
+        arrival_times(shape, 1.0, speed, &point_source(shape, 1.0, speed, goal))
+    }
+
+    /// Distance from `p` to the segment a–b.
+    fn to_segment(p: [f64; 3], a: [f64; 3], b: [f64; 3]) -> f64 {
+        let ab = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+        let ap = [p[0] - a[0], p[1] - a[1], p[2] - a[2]];
+        let len2 = ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2];
+        let s = ((ap[0] * ab[0] + ap[1] * ab[1] + ap[2] * ab[2]) / len2).clamp(0.0, 1.0);
+        dist(p, [a[0] + s * ab[0], a[1] + s * ab[1], a[2] + s * ab[2]])
+    }
+
+    /// The invariants every successful descent keeps: starts at start, ends at goal,
+    /// every point free, interpolated T strictly decreasing before the goal.
+    fn check_path(shape: Shape, times: &[f64], path: &[[f64; 3]], start: [f64; 3], goal: [f64; 3]) {
+        let field = Field { shape, times };
+        assert!(path.len() >= 2);
+        assert_eq!(path[0][..2], start[..2]);
+        assert_eq!(path[path.len() - 1][..2], goal[..2]);
+        let ts: Vec<f64> = path
+            .iter()
+            .map(|&p| field.time_at(p).expect("every point lies in a free cell"))
+            .collect();
+        for w in ts[..ts.len() - 1].windows(2) {
+            assert!(w[1] < w[0], "T rose from {} to {}", w[0], w[1]);
+        }
+    }
+
+    fn path_length(path: &[[f64; 3]]) -> f64 {
+        path.windows(2).map(|w| dist(w[0], w[1])).sum()
+    }
+
+    #[test]
+    fn free_grids_descend_straight_to_the_goal() {
+        let settings = DescentSettings::default();
+        for (shape, start, goal) in [
+            (Shape::new(61, 61, 1), [55.3, 7.9, 0.5], [20.5, 40.5, 0.5]),
+            (Shape::new(61, 61, 1), [3.5, 30.5, 0.5], [57.2, 30.7, 0.5]),
+            (Shape::new(31, 31, 31), [28.2, 2.5, 27.9], [10.5, 20.5, 5.5]),
+            (Shape::new(31, 31, 31), [2.5, 2.5, 2.5], [28.5, 28.5, 28.5]),
+        ] {
+            let speed = vec![1.0; shape.len()];
+            let times = times_from(shape, &speed, goal);
+            let path = descend(shape, &times, start, goal, &settings).expect("a path");
+            check_path(shape, &times, &path, start, goal);
+            // Measured: at most 0.20 cells off the straight segment on these cases.
+            let off = path
+                .iter()
+                .map(|&p| to_segment(p, start, goal))
+                .fold(0.0, f64::max);
+            assert!(off <= 1.0, "path strays {off} cells from the segment");
+            // Steps are `step` long; only the appended goal may be up to the tolerance away.
+            let n = path.len();
+            for w in path[..n - 1].windows(2) {
+                assert!(dist(w[0], w[1]) <= settings.step + 1e-9);
+            }
+            assert!(dist(path[n - 2], path[n - 1]) <= settings.goal_tolerance + 1e-9);
+            let straight = dist(start, goal);
+            let len = path_length(&path);
+            assert!(
+                len <= straight * 1.02 + 1.0,
+                "path {len} vs straight {straight}"
+            );
+        }
+    }
+
+    #[test]
+    fn path_around_a_wall_stays_free_and_near_the_geodesic() {
+        // Wall x ∈ [30, 31), y < 40 on a 61² grid; goal left of it, start right.
+        let shape = Shape::new(61, 61, 1);
+        let speed: Vec<f64> = (0..shape.len())
+            .map(|c| {
+                let (i, j, _) = shape.coords(c);
+                if i == 30 && j < 40 {
+                    0.0
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        let (start, goal) = ([50.5, 20.5, 0.5], [10.5, 20.5, 0.5]);
+        let times = times_from(shape, &speed, goal);
+        let path =
+            descend(shape, &times, start, goal, &DescentSettings::default()).expect("a path");
+        check_path(shape, &times, &path, start, goal);
+        let d = |a: [f64; 2], b: [f64; 2]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+        let geodesic = d([50.5, 20.5], [31.0, 40.0]) + 1.0 + d([30.0, 40.0], [10.5, 20.5]);
+        let len = path_length(&path);
+        // Measured: length within 1 % of the geodesic (a path hugging the corner).
+        assert!(
+            (len - geodesic).abs() / geodesic <= 0.03,
+            "path {len} vs geodesic {geodesic}"
+        );
+
+        // 3D: a slab x ∈ [15, 16), z < 20 across every y of a 31³ grid.
+        let shape = Shape::new(31, 31, 31);
+        let speed: Vec<f64> = (0..shape.len())
+            .map(|c| {
+                let (i, _, k) = shape.coords(c);
+                if i == 15 && k < 20 {
+                    0.0
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        let (start, goal) = ([25.5, 5.5, 5.5], [5.5, 25.5, 8.5]);
+        let times = times_from(shape, &speed, goal);
+        let path =
+            descend(shape, &times, start, goal, &DescentSettings::default()).expect("a path");
+        check_path(shape, &times, &path, start, goal);
+        // The slab unrolls: the x–z detour over its top edge, with y in quadrature.
+        let xz = d([25.5, 5.5], [16.0, 20.0]) + 1.0 + d([15.0, 20.0], [5.5, 8.5]);
+        let geodesic = (xz * xz + 20.0f64.powi(2)).sqrt();
+        let len = path_length(&path);
+        // Measured: 1.7 % longer than the geodesic.
+        assert!(
+            (len - geodesic).abs() / geodesic <= 0.03,
+            "path {len} vs geodesic {geodesic}"
+        );
+    }
+
+    #[test]
+    fn bad_starts_goals_and_settings_are_errors() {
+        let shape = Shape::new(20, 20, 1);
+        let mut speed = vec![1.0; shape.len()];
+        speed[shape.index(5, 5, 0)] = 0.0;
+        let times = times_from(shape, &speed, [15.5, 15.5, 0.5]);
+        let s = DescentSettings::default();
+        let goal = [15.5, 15.5, 0.5];
+        assert_eq!(
+            descend(shape, &times, [5.5, 5.5, 0.5], goal, &s),
+            Err(DescentError::StartBlocked([5.5, 5.5, 0.5]))
+        );
+        assert!(matches!(
+            descend(shape, &times, [20.0, 5.5, 0.5], goal, &s),
+            Err(DescentError::StartOutside(_))
+        ));
+        assert!(matches!(
+            descend(shape, &times, [f64::NAN, 5.5, 0.5], goal, &s),
+            Err(DescentError::StartOutside(_))
+        ));
+        assert!(matches!(
+            descend(shape, &times, [1.5, 1.5, 0.5], [5.2, 5.7, 0.5], &s),
+            Err(DescentError::GoalBlocked(_))
+        ));
+        assert!(matches!(
+            descend(shape, &times, [1.5, 1.5, 0.5], [-1.0, 5.7, 0.5], &s),
+            Err(DescentError::GoalOutside(_))
+        ));
+        assert!(matches!(
+            descend(shape, &times[1..], [1.5, 1.5, 0.5], goal, &s),
+            Err(DescentError::TimesLength { .. })
+        ));
+        for step in [0.0, 0.6, f64::NAN] {
+            let bad = DescentSettings { step, ..s };
+            assert!(matches!(
+                descend(shape, &times, [1.5, 1.5, 0.5], goal, &bad),
+                Err(DescentError::InvalidSettings { .. })
+            ));
+        }
+        let short = DescentSettings { max_steps: 3, ..s };
+        assert_eq!(
+            descend(shape, &times, [1.5, 1.5, 0.5], goal, &short),
+            Err(DescentError::MaxSteps(3))
+        );
+        // Already at the goal: start then goal.
+        let near = descend(shape, &times, [15.2, 15.9, 7.0], goal, &s).expect("a path");
+        assert_eq!(near, vec![[15.2, 15.9, 0.5], goal]);
+    }
+
+    #[test]
+    fn descent_into_another_source_reports_a_local_minimum() {
+        let shape = Shape::new(40, 20, 1);
+        let speed = vec![1.0; shape.len()];
+        let mut src = point_source(shape, 1.0, &speed, [5.5, 10.5, 0.5]);
+        src.extend(point_source(shape, 1.0, &speed, [34.5, 10.5, 0.5]));
+        let times = arrival_times(shape, 1.0, &speed, &src);
+        let got = descend(
+            shape,
+            &times,
+            [30.5, 4.5, 0.5],
+            [5.5, 10.5, 0.5],
+            &DescentSettings::default(),
+        );
+        match got {
+            Err(DescentError::LocalMinimum { at, distance }) => {
+                assert!(dist(at, [34.5, 10.5, 0.5]) <= 1.0, "stopped at {at:?}");
+                assert!(distance > 25.0);
+            }
+            other => panic!("expected a local minimum, got {other:?}"),
+        }
+    }
+
+    mod random_grids {
+        use super::*;
+        use crate::fmm::Source;
+        use proptest::prelude::*;
+        use std::collections::VecDeque;
+
+        /// Cells connected to `from` through free cells (4/6-neighbour).
+        fn reachable(shape: Shape, speed: &[f64], from: usize) -> Vec<bool> {
+            let mut seen = vec![false; shape.len()];
+            let mut queue = VecDeque::from([from]);
+            seen[from] = true;
+            while let Some(c) = queue.pop_front() {
+                let (i, j, k) = shape.coords(c);
+                let mut next = Vec::new();
+                if i > 0 {
+                    next.push(shape.index(i - 1, j, k));
+                }
+                if i + 1 < shape.nx {
+                    next.push(shape.index(i + 1, j, k));
+                }
+                if j > 0 {
+                    next.push(shape.index(i, j - 1, k));
+                }
+                if j + 1 < shape.ny {
+                    next.push(shape.index(i, j + 1, k));
+                }
+                if k > 0 {
+                    next.push(shape.index(i, j, k - 1));
+                }
+                if k + 1 < shape.nz {
+                    next.push(shape.index(i, j, k + 1));
+                }
+                for m in next {
+                    if !seen[m] && speed[m] > 0.0 {
+                        seen[m] = true;
+                        queue.push_back(m);
+                    }
+                }
+            }
+            seen
+        }
+
+        fn grid() -> impl Strategy<Value = (Shape, Vec<f64>, usize)> {
+            (1usize..14, 1usize..14, prop_oneof![Just(1usize), 1usize..8]).prop_flat_map(
+                |(nx, ny, nz)| {
+                    let shape = Shape::new(nx, ny, nz);
+                    let n = shape.len();
+                    let cell = prop_oneof![1 => Just(0.0), 3 => 0.01f64..=1.0];
+                    (Just(shape), proptest::collection::vec(cell, n), 0..n)
+                },
+            )
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(300))]
+            #[test]
+            fn times_are_finite_exactly_where_connected_and_descent_terminates(
+                (shape, mut speed, s) in grid()
+            ) {
+                speed[s] = speed[s].max(0.05);
+                let times = arrival_times(shape, 1.0, &speed, &[Source { index: s, time: 0.0 }]);
+                let reach = reachable(shape, &speed, s);
+                for c in 0..shape.len() {
+                    prop_assert_eq!(times[c].is_finite(), reach[c], "cell {:?}", shape.coords(c));
+                    prop_assert!(times[c].is_infinite() || times[c] >= 0.0);
+                }
+                let (si, sj, sk) = shape.coords(s);
+                let goal = [si as f64 + 0.5, sj as f64 + 0.5, sk as f64 + 0.5];
+                let settings = DescentSettings { max_steps: 100_000, ..DescentSettings::default() };
+                let field = Field { shape, times: &times };
+                for c in (0..shape.len()).filter(|&c| reach[c]) {
+                    let (i, j, k) = shape.coords(c);
+                    let start = [i as f64 + 0.3, j as f64 + 0.6, k as f64 + 0.5];
+                    let path = descend(shape, &times, start, goal, &settings);
+                    let path = path.map_err(|e| TestCaseError::fail(format!("{e} from {start:?}")))?;
+                    for p in &path {
+                        prop_assert!(field.time_at(*p).is_some(), "{:?} not free", p);
+                    }
+                }
+            }
+        }
+    }
+}
