@@ -40,10 +40,13 @@ pub struct Problem<'a> {
 pub trait EikonalSolver {
     /// Arrival times of `problem`, INFINITY where unreached or blocked.
     ///
-    /// With `stop = Some(c)` the solve ends as soon as cell `c` is accepted: every
-    /// cell with a time at most `times[c]` then holds its final time, the rest hold
-    /// an upper bound (a tentative time) or INFINITY. A `stop` cell that is never
-    /// accepted (outside, blocked, unreachable) gives the full solve.
+    /// With `stop = Some(c)` the solve ends as soon as cell `c` is accepted. Cells
+    /// accepted by then hold their final times; cells are accepted in increasing
+    /// time, so these are the cells whose final time is below `times[c]` (exactly so
+    /// in first order; second order can, rarely, lower a cell below the front). The
+    /// rest hold a tentative time, an upper bound on the final one, or INFINITY. A
+    /// `stop` cell that is never accepted (outside, blocked, unreachable) gives the
+    /// full solve.
     ///
     /// `cancel` is polled every 65 536 accepted cells; once it returns true the
     /// solve ends with `Err(Cancelled)`.
@@ -357,8 +360,8 @@ pub fn arrival_times(shape: Shape, h: f64, speed: &[f64], sources: &[Source]) ->
 
 /// [`arrival_times`] that stops once cell `stop` is accepted.
 ///
-/// Every cell whose time is at most `times[stop]` is then final; the others hold an
-/// upper bound (tentative) or INFINITY.
+/// Cells accepted before `stop` (those of smaller time) hold final times; the
+/// others hold an upper bound (tentative) or INFINITY. See [`EikonalSolver::solve`].
 pub fn arrival_times_until(
     shape: Shape,
     h: f64,
