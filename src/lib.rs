@@ -7,7 +7,11 @@
 
 pub mod control;
 pub mod coverage;
+pub mod examples;
+pub mod export;
 pub mod fm2;
 pub mod fmm;
 pub mod optimize;
+pub mod plan;
+pub mod request;
 pub mod terrain;

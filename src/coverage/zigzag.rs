@@ -34,7 +34,7 @@ const START_TIE_COS: f64 = 1e-12;
 const KEPT_BUFFER_BANDS: usize = 4096;
 
 /// One straight band of the zigzag, flown from `start` to `end` (metres, map frame).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Band {
     /// Where the UAV enters the band.
     pub start: [f64; 2],

@@ -1,1 +1,11 @@
-//! Fast Marching Square: corridor W0, velocity map W, flight level, arrival times and path.
+//! Fast Marching Square (paper §III-C, §IV, Algorithm 1; DESIGN §1.4): the corridor
+//! W0 around the zigzag, the velocity map W, the flight-level imposition, arrival
+//! times from the goal and the path by gradient descent.
+
+pub mod corridor;
+pub mod planner;
+pub mod velocity;
+
+pub use corridor::corridor_mask;
+pub use planner::{plan_path, Fm2Error, Fm2Path, Fm2Settings, Fm2Timings};
+pub use velocity::{flight_level_speeds, velocity_2d};

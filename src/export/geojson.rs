@@ -1,0 +1,121 @@
+//! GeoJSON (RFC 7946): the area, the zigzag and the FM² path as a FeatureCollection
+//! in WGS84 longitude/latitude, altitudes in metres.
+
+use ::geojson::{Feature, FeatureCollection, Geometry, GeometryValue, JsonObject};
+use serde_json::json;
+
+use crate::plan::{PlanResult, ZigzagResult};
+use crate::terrain::GeoOrigin;
+
+/// Why a result cannot be exported.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ExportError {
+    /// Geographic formats need the map's georeference.
+    #[error("this format needs map.origin (the WGS84 position of the map's south-west corner) in the request")]
+    NoOrigin,
+}
+
+/// A plan as a FeatureCollection: the area (Polygon), the zigzag (LineString) and
+/// the path (LineString of [lon, lat, altitude m]), with the plan's figures as
+/// properties.
+pub fn plan_geojson(r: &PlanResult) -> Result<FeatureCollection, ExportError> {
+    let origin = r.origin.as_ref().ok_or(ExportError::NoOrigin)?;
+    let summary = props(json!({
+        "alpha_deg": r.alpha_deg,
+        "cost_m": r.cost_m,
+        "path_length_m": r.path_length_m,
+        "band_spacing_m": r.band_spacing_m,
+        "flight_level": r.flight_level,
+        "coverage": r.coverage,
+    }));
+    let path: Vec<Vec<f64>> = r
+        .path
+        .iter()
+        .map(|p| {
+            let [lon, lat] = origin.to_lon_lat(p[0], p[1]);
+            vec![lon, lat, p[2]]
+        })
+        .collect();
+    let mut features = base_features(origin, &r.area, &r.zigzag, &summary);
+    features.push(feature(
+        GeometryValue::new_line_string(path),
+        "path",
+        json!({ "length_m": r.path_length_m, "flight_level": r.flight_level }),
+    ));
+    Ok(collection(features, summary))
+}
+
+/// A zigzag-only answer as a FeatureCollection of the area and the zigzag.
+pub fn zigzag_geojson(r: &ZigzagResult) -> Result<FeatureCollection, ExportError> {
+    let origin = r.origin.as_ref().ok_or(ExportError::NoOrigin)?;
+    let summary = props(json!({
+        "alpha_deg": r.alpha_deg,
+        "cost_m": r.cost_m,
+        "band_spacing_m": r.band_spacing_m,
+        "coverage": r.coverage,
+    }));
+    Ok(collection(
+        base_features(origin, &r.area, &r.zigzag, &summary),
+        summary,
+    ))
+}
+
+fn base_features(
+    origin: &GeoOrigin,
+    area: &[[f64; 2]],
+    zigzag: &[[f64; 2]],
+    summary: &JsonObject,
+) -> Vec<Feature> {
+    // RFC 7946 §3.1.6: exterior rings are counter-clockwise and closed.
+    let mut ring: Vec<[f64; 2]> = area.to_vec();
+    let signed: f64 = (0..ring.len())
+        .map(|k| {
+            let (a, b) = (ring[k], ring[(k + 1) % ring.len()]);
+            a[0] * b[1] - b[0] * a[1]
+        })
+        .sum();
+    if signed < 0.0 {
+        ring.reverse();
+    }
+    if let Some(&first) = ring.first() {
+        ring.push(first);
+    }
+    let lon_lat = |p: &[f64; 2]| origin.to_lon_lat(p[0], p[1]).to_vec();
+    let area_ll: Vec<Vec<f64>> = ring.iter().map(lon_lat).collect();
+    let zigzag_ll: Vec<Vec<f64>> = zigzag.iter().map(lon_lat).collect();
+    vec![
+        feature(GeometryValue::new_polygon([area_ll]), "area", json!({})),
+        feature(
+            GeometryValue::new_line_string(zigzag_ll),
+            "zigzag",
+            json!({ "cost_m": summary.get("cost_m"), "alpha_deg": summary.get("alpha_deg") }),
+        ),
+    ]
+}
+
+fn props(v: serde_json::Value) -> JsonObject {
+    match v {
+        serde_json::Value::Object(m) => m,
+        _ => JsonObject::new(),
+    }
+}
+
+fn feature(geometry: GeometryValue, role: &str, extra: serde_json::Value) -> Feature {
+    let mut properties = props(extra);
+    properties.insert("role".into(), json!(role));
+    Feature {
+        geometry: Some(Geometry::new(geometry)),
+        properties: Some(properties),
+        ..Feature::default()
+    }
+}
+
+fn collection(features: Vec<Feature>, summary: JsonObject) -> FeatureCollection {
+    let mut foreign = JsonObject::new();
+    foreign.insert("properties".into(), serde_json::Value::Object(summary));
+    FeatureCollection {
+        bbox: None,
+        features,
+        foreign_members: Some(foreign),
+    }
+}

@@ -1,0 +1,287 @@
+//! The FM² planner: from a zigzag over a map to a smooth 3D path at the flight level.
+
+use std::time::Instant;
+
+use crate::control::{Cancelled, Control, Stage};
+use crate::fmm::{self, DescentSettings, Shape};
+use crate::terrain::Map;
+
+use super::{corridor_mask, flight_level_speeds, velocity_2d};
+
+/// FM² settings (DESIGN §1.4).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fm2Settings {
+    /// Flight level L_w above the ground (m).
+    pub flight_level_m: f64,
+    /// Exponent on the flight layer.
+    pub p1: f64,
+    /// Exponent elsewhere.
+    pub p2: f64,
+    /// Half width of the corridor W0 (m).
+    pub corridor_radius_m: f64,
+    /// Largest speed of W.
+    pub w_max: f64,
+    /// Speeds below this are raised to it, so the wave passes everywhere in the corridor.
+    pub speed_floor: f64,
+}
+
+/// Why no path could be planned.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Fm2Error {
+    /// The zigzag runs off the map, so its corridor is cut by the map's edge.
+    #[error("the zigzag leaves the map near ({x:.1}, {y:.1}) m: keep the area at least D/2 plus the corridor radius inside the map's edge")]
+    LeavesMap {
+        /// Where (m).
+        x: f64,
+        /// Where (m).
+        y: f64,
+    },
+    /// The start or the goal has no free cell at the flight level.
+    #[error("the {what} at ({x:.1}, {y:.1}) m lies inside terrain or an obstacle up to the top of the grid")]
+    Blocked {
+        /// "start" or "goal".
+        what: &'static str,
+        /// Where (m).
+        x: f64,
+        /// Where (m).
+        y: f64,
+    },
+    /// Terrain or obstacles close the corridor between start and goal.
+    #[error("terrain or obstacles cut the corridor near ({x:.1}, {y:.1}) m: no free way along the zigzag reaches the goal")]
+    CorridorCut {
+        /// Where the zigzag first becomes unreachable, seen from the goal (m).
+        x: f64,
+        /// Where (m).
+        y: f64,
+    },
+    /// Gradient descent failed (a defect: the arrival times always lead to the goal).
+    #[error("gradient descent failed: {0}")]
+    Descent(String),
+    /// Cancelled at a checkpoint.
+    #[error("cancelled")]
+    Cancelled,
+}
+
+impl From<Cancelled> for Fm2Error {
+    fn from(_: Cancelled) -> Self {
+        Self::Cancelled
+    }
+}
+
+/// Wall-clock time of each FM² step, in milliseconds.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, utoipa::ToSchema)]
+pub struct Fm2Timings {
+    /// W0 and the 2D velocity map.
+    pub velocity: f64,
+    /// Algorithm 1: the 3D speeds with the flight level.
+    pub flight_level: f64,
+    /// Arrival times from the goal.
+    pub arrival: f64,
+    /// Gradient descent and terrain following.
+    pub descent: f64,
+}
+
+/// The planned path and what FM² worked on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fm2Path {
+    /// Points (x, y, z) in metres, start first, goal last.
+    pub points: Vec<[f64; 3]>,
+    /// The start: the zigzag's first point at the flight level.
+    pub start: [f64; 3],
+    /// The goal: the zigzag's last point at the flight level.
+    pub goal: [f64; 3],
+    /// Columns in the corridor W0.
+    pub corridor_columns: usize,
+    /// Step timings.
+    pub timings: Fm2Timings,
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// Plan the FM² path along `zigzag` (the flown polyline, bands and sampled arcs).
+pub fn plan_path(
+    map: &Map,
+    zigzag: &[[f64; 2]],
+    s: &Fm2Settings,
+    control: &Control,
+) -> Result<Fm2Path, Fm2Error> {
+    let (nx, ny, nz) = (map.width(), map.height(), map.layers());
+    let c = map.cell_size();
+    let [ex, ey] = map.extent();
+    if let Some(p) = zigzag
+        .iter()
+        .find(|p| !(0.0..ex).contains(&p[0]) || !(0.0..ey).contains(&p[1]))
+    {
+        return Err(Fm2Error::LeavesMap { x: p[0], y: p[1] });
+    }
+    let (Some(&first), Some(&last)) = (zigzag.first(), zigzag.last()) else {
+        return Err(Fm2Error::Descent("empty zigzag".into()));
+    };
+    let start = flight_point(map, first, s.flight_level_m).ok_or(Fm2Error::Blocked {
+        what: "start",
+        x: first[0],
+        y: first[1],
+    })?;
+    let goal = flight_point(map, last, s.flight_level_m).ok_or(Fm2Error::Blocked {
+        what: "goal",
+        x: last[0],
+        y: last[1],
+    })?;
+
+    let t = Instant::now();
+    control.report(Stage::Velocity, 0.0);
+    let mask = corridor_mask(nx, ny, c, zigzag, s.corridor_radius_m);
+    let corridor_columns = mask.iter().filter(|m| **m).count();
+    let w2 = velocity_2d(&mask, nx, ny, c, s.w_max);
+    let velocity = ms(t);
+    control.checkpoint()?;
+
+    let t = Instant::now();
+    let speed = flight_level_speeds(map, &w2, s.flight_level_m, s.p1, s.p2, s.speed_floor);
+    let flight_level = ms(t);
+    control.report(Stage::Velocity, 1.0);
+    control.checkpoint()?;
+
+    let t = Instant::now();
+    control.report(Stage::Arrival, 0.0);
+    let shape = Shape::new(nx, ny, nz);
+    let grid = |p: [f64; 3]| [p[0] / c, p[1] / c, (p[2] - map.datum()) / c];
+    let to_metres = |g: [f64; 3]| [g[0] * c, g[1] * c, g[2] * c + map.datum()];
+    let g = grid(goal);
+    let sources = fmm::point_source(shape, c, &speed, [g[0] * c, g[1] * c, g[2] * c]);
+    let cancelled = || control.is_cancelled();
+    let times = fmm::arrival_times_cancellable(shape, c, &speed, &sources, None, &cancelled)?;
+    let arrival = ms(t);
+    control.report(Stage::Arrival, 1.0);
+
+    let t = Instant::now();
+    control.report(Stage::Path, 0.0);
+    let at = |p: [f64; 3]| {
+        map.cell_of(p)
+            .map(|(i, j, k)| times[shape.index(i, j, k)])
+            .unwrap_or(f64::INFINITY)
+    };
+    if !at(start).is_finite() {
+        // Walk back from the goal to the first point of the zigzag the wave missed.
+        let cut = zigzag
+            .iter()
+            .rev()
+            .find(|p| flight_point(map, **p, s.flight_level_m).is_none_or(|q| !at(q).is_finite()))
+            .copied()
+            .unwrap_or(first);
+        return Err(Fm2Error::CorridorCut {
+            x: cut[0],
+            y: cut[1],
+        });
+    }
+    let settings = DescentSettings {
+        max_steps: 40 * (nx + ny + nz) + 20 * corridor_columns,
+        ..DescentSettings::default()
+    };
+    let path = fmm::descend(shape, &times, grid(start), grid(goal), &settings)
+        .map_err(|e| Fm2Error::Descent(e.to_string()))?;
+    let mut points: Vec<[f64; 3]> = path.into_iter().map(to_metres).collect();
+    if let Some(p) = points.first_mut() {
+        *p = start;
+    }
+    if let Some(p) = points.last_mut() {
+        *p = goal;
+    }
+    follow_terrain(map, &mut points, s.flight_level_m);
+    let descent = ms(t);
+    control.report(Stage::Path, 1.0);
+    Ok(Fm2Path {
+        points,
+        start,
+        goal,
+        corridor_columns,
+        timings: Fm2Timings {
+            velocity,
+            flight_level,
+            arrival,
+            descent,
+        },
+    })
+}
+
+/// The point over (x, y) at the flight level: ground + L_w when that cell is free,
+/// else the middle of the column's flight layer (the first free layer above).
+pub fn flight_point(map: &Map, xy: [f64; 2], level_m: f64) -> Option<[f64; 3]> {
+    let c = map.cell_size();
+    let (i, j) = ((xy[0] / c).floor(), (xy[1] / c).floor());
+    if i < 0.0 || j < 0.0 || i as usize >= map.width() || j as usize >= map.height() {
+        return None;
+    }
+    let (i, j) = (i as usize, j as usize);
+    let k = map.flight_layer(i, j, level_m)?;
+    let ideal = [xy[0], xy[1], map.ground(xy[0], xy[1]) + level_m];
+    if map.cell_of(ideal) == Some((i, j, k)) {
+        Some(ideal)
+    } else {
+        Some([xy[0], xy[1], map.datum() + (k as f64 + 0.5) * c])
+    }
+}
+
+/// Terrain following below the layer's resolution (DESIGN §1.4), in three passes
+/// that keep every point in free space:
+/// 1. resample so no step exceeds half a cell (the descent's last move to the goal
+///    and its discrete fallback moves can be longer);
+/// 2. pull each point towards its target height, ground(x, y) + L_w raised to the
+///    column's first free height, fully while the descent is within one cell of it
+///    and fading to nothing at two cells, so the height stays continuous where the
+///    wave had to leave the flight level;
+/// 3. smooth the heights with a short moving average, then lift any point that
+///    smoothing put below its column's free space.
+///
+/// Columns are blocked from the ground up, so any height above the column's first
+/// free height (and below the ceiling) is free: the passes only ever need that bound.
+fn follow_terrain(map: &Map, points: &mut Vec<[f64; 3]>, level_m: f64) {
+    let c = map.cell_size();
+    resample(points, 0.5 * c);
+    let margin = 1e-3 * c;
+    let ceiling = map.ceiling() - margin;
+    let floor_at = |p: &[f64; 3]| -> f64 {
+        let i = ((p[0] / c).floor().max(0.0) as usize).min(map.width() - 1);
+        let j = ((p[1] / c).floor().max(0.0) as usize).min(map.height() - 1);
+        map.datum() + map.blocked_layers(i, j) as f64 * c + margin
+    };
+    for p in points.iter_mut() {
+        let target = (map.ground(p[0], p[1]) + level_m)
+            .max(floor_at(p))
+            .min(ceiling);
+        let pull = (2.0 - (p[2] - target).abs() / c).clamp(0.0, 1.0);
+        p[2] += pull * (target - p[2]);
+    }
+    let z: Vec<f64> = points.iter().map(|p| p[2]).collect();
+    let n = z.len();
+    const HALF_WINDOW: usize = 2;
+    for (k, p) in points.iter_mut().enumerate().take(n.saturating_sub(1)).skip(1) {
+        let (lo, hi) = (k.saturating_sub(HALF_WINDOW), (k + HALF_WINDOW).min(n - 1));
+        let mean = z[lo..=hi].iter().sum::<f64>() / (hi - lo + 1) as f64;
+        p[2] = mean.max(floor_at(p)).min(ceiling);
+    }
+}
+
+/// Split every segment longer than `max_step` into equal pieces.
+fn resample(points: &mut Vec<[f64; 3]>, max_step: f64) {
+    let mut out = Vec::with_capacity(points.len());
+    for w in points.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt();
+        let pieces = (len / max_step).ceil().max(1.0) as usize;
+        for q in 0..pieces {
+            let t = q as f64 / pieces as f64;
+            out.push([
+                a[0] + t * (b[0] - a[0]),
+                a[1] + t * (b[1] - a[1]),
+                a[2] + t * (b[2] - a[2]),
+            ]);
+        }
+    }
+    if let Some(&last) = points.last() {
+        out.push(last);
+    }
+    *points = out;
+}
