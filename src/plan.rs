@@ -75,7 +75,7 @@ pub struct DeReport {
     pub worst: CostAngle,
     /// Median cost (the lower middle individual) and its α.
     pub median: CostAngle,
-    /// Mean cost and the arithmetic mean of α.
+    /// Mean cost, and the mean α: circular on a full turn, arithmetic on a partial range.
     pub mean: CostAngle,
     /// Individuals per generation.
     pub population: usize,
@@ -366,12 +366,16 @@ pub fn best_zigzag(problem: &Problem, control: &Control) -> Result<ZigzagResult,
         cost_m: e.cost,
         alpha_deg: e.x[0],
     };
+    let mut mean = row(&stats.mean);
+    if bounds.boundary == Boundary::Wrap {
+        mean.alpha_deg = circular_mean_deg(outcome.evaluations.iter().map(|e| e.x[0]), lo);
+    }
     let de = DeReport {
         evaluations: outcome.evaluations.len(),
         best: row(&stats.best),
         worst: row(&stats.worst),
         median: row(&stats.median),
-        mean: row(&stats.mean),
+        mean,
         population: p.de.population,
         generations: p.de.generations,
         seed: p.de.seed,
@@ -402,6 +406,17 @@ pub fn best_zigzag(problem: &Problem, control: &Control) -> Result<ZigzagResult,
             ..Timings::default()
         },
     })
+}
+
+/// The circular mean of angles (degrees), placed in [lo, lo + 360). On a full turn
+/// the arithmetic mean is meaningless: 350° and 10° would average to 180°.
+fn circular_mean_deg(angles: impl Iterator<Item = f64>, lo: f64) -> f64 {
+    let (s, c) = angles.fold((0.0, 0.0), |(s, c), a| {
+        let r = a.to_radians();
+        (s + r.sin(), c + r.cos())
+    });
+    let mean = s.atan2(c).to_degrees();
+    lo + (mean - lo).rem_euclid(360.0)
 }
 
 fn fm2_error(e: Fm2Error) -> PlanError {
@@ -440,5 +455,20 @@ fn adherence(problem: &Problem, points: &[[f64; 3]]) -> FlightLevelReport {
         } else {
             0.0
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::circular_mean_deg;
+
+    #[test]
+    fn circular_mean_wraps_around_north() {
+        let m = circular_mean_deg([350.0, 10.0, 0.0].into_iter(), 0.0);
+        assert!(m.abs() < 1e-9 || (m - 360.0).abs() < 1e-9, "{m}");
+        let m = circular_mean_deg([80.0, 100.0].into_iter(), 0.0);
+        assert!((m - 90.0).abs() < 1e-9);
+        let m = circular_mean_deg([350.0, 340.0].into_iter(), 0.0);
+        assert!((m - 345.0).abs() < 1e-9);
     }
 }

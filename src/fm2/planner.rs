@@ -257,7 +257,12 @@ fn follow_terrain(map: &Map, points: &mut Vec<[f64; 3]>, level_m: f64) {
     let z: Vec<f64> = points.iter().map(|p| p[2]).collect();
     let n = z.len();
     const HALF_WINDOW: usize = 2;
-    for (k, p) in points.iter_mut().enumerate().take(n.saturating_sub(1)).skip(1) {
+    for (k, p) in points
+        .iter_mut()
+        .enumerate()
+        .take(n.saturating_sub(1))
+        .skip(1)
+    {
         let (lo, hi) = (k.saturating_sub(HALF_WINDOW), (k + HALF_WINDOW).min(n - 1));
         let mean = z[lo..=hi].iter().sum::<f64>() / (hi - lo + 1) as f64;
         p[2] = mean.max(floor_at(p)).min(ceiling);
