@@ -209,6 +209,8 @@ pub struct PlanResult {
     pub coverage: CoverageReport,
     /// Columns of the corridor W0.
     pub corridor_columns: usize,
+    /// Cells FM² solved on: the corridor's box times the layers the path can use.
+    pub fm2_cells: usize,
     /// The grid.
     pub grid: GridReport,
     /// The area, in the local frame.
@@ -246,6 +248,7 @@ pub fn plan(
         corridor_radius_m: p.corridor_radius_m,
         w_max: p.w_max,
         speed_floor: 1e-3,
+        max_cells: limits.max_fm2_cells,
     };
     let t = Instant::now();
     let path = fm2::plan_path(&problem.map, &zz.zigzag, &settings, control).map_err(fm2_error)?;
@@ -291,6 +294,7 @@ pub fn plan(
             zigzag_outside_m: zz.coverage.zigzag_outside_m,
         },
         corridor_columns: path.corridor_columns,
+        fm2_cells: path.window_cells,
         grid: GridReport {
             width: map.width(),
             height: map.height(),
@@ -324,13 +328,25 @@ pub fn plan_zigzag(
     let problem = request.parse(limits)?;
     let validate = ms(t0);
     let mut zz = best_zigzag(&problem, control)?;
+    let t = Instant::now();
+    // The footprint of the flown zigzag; arcs at 8 segments each keep the band ends
+    // exact and the buffer cheap.
+    let coarse = coverage::zigzag(problem.area.vertices(), zz.alpha_deg, zz.band_spacing_m)
+        .polyline(f64::INFINITY);
+    let (area_m2, covered_fraction) =
+        coverage::footprint_coverage(problem.area.vertices(), &coarse, zz.band_spacing_m / 2.0);
+    zz.coverage.area_m2 = area_m2;
+    zz.coverage.covered_fraction = covered_fraction;
+    zz.timings_ms.metrics += ms(t);
     zz.timings_ms.validate = validate;
     zz.timings_ms.total = ms(t0);
     control.report(Stage::Done, 1.0);
     Ok(zz)
 }
 
-/// DE over α on a checked problem, then the zigzag at α* and its coverage.
+/// DE over α on a checked problem, then the zigzag at α* and how much of it lies
+/// outside the area (its footprint coverage is left at 0: a plan measures the
+/// path's, [`plan_zigzag`] the zigzag's).
 pub fn best_zigzag(problem: &Problem, control: &Control) -> Result<ZigzagResult, PlanError> {
     let p = &problem.params;
     let polygon = problem.area.vertices();
@@ -385,7 +401,6 @@ pub fn best_zigzag(problem: &Problem, control: &Control) -> Result<ZigzagResult,
     let zz: Zigzag = coverage::zigzag(polygon, alpha, d);
     let line = zz.polyline(ARC_STEP_M);
     let (outside, _) = coverage::outside_length(polygon, &line);
-    let (area_m2, covered_fraction) = coverage::footprint_coverage(polygon, &line, d / 2.0);
     Ok(ZigzagResult {
         alpha_deg: alpha,
         cost_m: zz.cost_m,
@@ -394,8 +409,8 @@ pub fn best_zigzag(problem: &Problem, control: &Control) -> Result<ZigzagResult,
         band_spacing_m: d,
         de,
         coverage: CoverageReport {
-            area_m2,
-            covered_fraction,
+            area_m2: problem.area.area(),
+            covered_fraction: 0.0,
             zigzag_outside_m: outside,
         },
         area: polygon.to_vec(),
@@ -422,7 +437,7 @@ fn circular_mean_deg(angles: impl Iterator<Item = f64>, lo: f64) -> f64 {
 fn fm2_error(e: Fm2Error) -> PlanError {
     let pointer = match &e {
         Fm2Error::Cancelled => return PlanError::Cancelled,
-        Fm2Error::LeavesMap { .. } => "/area/polygon",
+        Fm2Error::LeavesMap { .. } | Fm2Error::TooLarge { .. } => "/area/polygon",
         Fm2Error::Blocked { .. } => "/params/flight_level_m",
         Fm2Error::CorridorCut { .. } => "/params/corridor_radius_m",
         Fm2Error::Descent(_) => "",

@@ -50,8 +50,14 @@ pub struct InvalidRequest(pub Vec<FieldError>);
 /// Limits a deployment puts on requests.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limits {
-    /// Largest grid, in cells (width × height × layers).
+    /// Largest grid, in cells (width × height × layers). The map itself costs memory
+    /// per column; FM² costs it per cell of the corridor's window (`max_fm2_cells`).
     pub max_cells: u64,
+    /// Most columns (width × height): the terrain arrays hold ~24 bytes a column.
+    pub max_columns: u64,
+    /// Most cells FM² may solve on (the corridor's box times the usable layers),
+    /// ~40 bytes a cell.
+    pub max_fm2_cells: u64,
     /// Most vertices in the area polygon and in each obstacle.
     pub max_vertices: usize,
     /// Most obstacles.
@@ -63,7 +69,9 @@ pub struct Limits {
 impl Default for Limits {
     fn default() -> Self {
         Self {
-            max_cells: 20_000_000,
+            max_cells: 1 << 28,
+            max_columns: 1 << 22,
+            max_fm2_cells: 16_000_000,
             max_vertices: 10_000,
             max_obstacles: 1_000,
             max_evaluations: 1_000_000,
@@ -668,6 +676,17 @@ fn check_sizes(
         }
     }
     let cells = (w as u128) * (h as u128) * (l as u128);
+    if ok && (w as u128) * (h as u128) > limits.max_columns as u128 {
+        errors.push(FieldError::new(
+            at,
+            format!(
+                "{w} × {h} = {} columns, more than the limit of {}",
+                (w as u128) * (h as u128),
+                limits.max_columns
+            ),
+        ));
+        ok = false;
+    }
     if ok && cells > limits.max_cells as u128 {
         errors.push(FieldError::new(
             at,
@@ -994,8 +1013,8 @@ mod tests {
         v["params"]["de"] = serde_json::json!({"population": 3});
         assert_eq!(pointer_of(v), "/params/de/population");
         let mut v = flat();
-        v["map"]["width"] = serde_json::json!(100000);
-        v["map"]["height"] = serde_json::json!(100000);
+        v["map"]["width"] = serde_json::json!(3000);
+        v["map"]["height"] = serde_json::json!(3000);
         assert_eq!(pointer_of(v), "/map");
         let mut v = flat();
         v["area"] = serde_json::json!({"type": "Polygon", "coordinates": [[[0, 0], [0.001, 0], [0.001, 0.001], [0, 0]]]});

@@ -3,10 +3,10 @@
 use std::time::Instant;
 
 use crate::control::{Cancelled, Control, Stage};
-use crate::fmm::{self, DescentSettings, Shape};
+use crate::fmm::{self, DescentSettings};
 use crate::terrain::Map;
 
-use super::{corridor_mask, flight_level_speeds, velocity_2d};
+use super::{corridor_mask, flight_level_speeds, velocity_2d, Window};
 
 /// FM² settings (DESIGN §1.4).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -23,6 +23,8 @@ pub struct Fm2Settings {
     pub w_max: f64,
     /// Speeds below this are raised to it, so the wave passes everywhere in the corridor.
     pub speed_floor: f64,
+    /// Most cells the corridor's window may hold.
+    pub max_cells: u64,
 }
 
 /// Why no path could be planned.
@@ -53,6 +55,14 @@ pub enum Fm2Error {
         x: f64,
         /// Where (m).
         y: f64,
+    },
+    /// The corridor's window is larger than the deployment allows.
+    #[error("the corridor's box needs {cells} cells, more than the limit of {limit}: split the area or use coarser cells")]
+    TooLarge {
+        /// Cells needed.
+        cells: u64,
+        /// The limit.
+        limit: u64,
     },
     /// Gradient descent failed (a defect: the arrival times always lead to the goal).
     #[error("gradient descent failed: {0}")]
@@ -92,6 +102,8 @@ pub struct Fm2Path {
     pub goal: [f64; 3],
     /// Columns in the corridor W0.
     pub corridor_columns: usize,
+    /// Cells of the window FM² solved on (corridor box × usable layers).
+    pub window_cells: usize,
     /// Step timings.
     pub timings: Fm2Timings,
 }
@@ -107,7 +119,6 @@ pub fn plan_path(
     s: &Fm2Settings,
     control: &Control,
 ) -> Result<Fm2Path, Fm2Error> {
-    let (nx, ny, nz) = (map.width(), map.height(), map.layers());
     let c = map.cell_size();
     let [ex, ey] = map.extent();
     if let Some(p) = zigzag
@@ -132,24 +143,47 @@ pub fn plan_path(
 
     let t = Instant::now();
     control.report(Stage::Velocity, 0.0);
-    let mask = corridor_mask(nx, ny, c, zigzag, s.corridor_radius_m);
+    // Work on the corridor's box only: everything outside it is blocked anyway.
+    let columns = Window::around(map, zigzag, s.corridor_radius_m + c);
+    let (wx, wy) = (columns.shape.nx, columns.shape.ny);
+    let mask = corridor_mask(
+        wx,
+        wy,
+        c,
+        &columns.local_polyline(map, zigzag),
+        s.corridor_radius_m,
+    );
     let corridor_columns = mask.iter().filter(|m| **m).count();
-    let w2 = velocity_2d(&mask, nx, ny, c, s.w_max);
+    let window = columns.with_layers_for(map, &mask, s.flight_level_m);
+    let cells = window.shape.len() as u64;
+    if cells > s.max_cells {
+        return Err(Fm2Error::TooLarge {
+            cells,
+            limit: s.max_cells,
+        });
+    }
+    let w2 = velocity_2d(&mask, wx, wy, c, s.w_max);
     let velocity = ms(t);
     control.checkpoint()?;
 
     let t = Instant::now();
-    let speed = flight_level_speeds(map, &w2, s.flight_level_m, s.p1, s.p2, s.speed_floor);
+    let speed = flight_level_speeds(
+        map,
+        &window,
+        &w2,
+        s.flight_level_m,
+        s.p1,
+        s.p2,
+        s.speed_floor,
+    );
     let flight_level = ms(t);
     control.report(Stage::Velocity, 1.0);
     control.checkpoint()?;
 
     let t = Instant::now();
     control.report(Stage::Arrival, 0.0);
-    let shape = Shape::new(nx, ny, nz);
-    let grid = |p: [f64; 3]| [p[0] / c, p[1] / c, (p[2] - map.datum()) / c];
-    let to_metres = |g: [f64; 3]| [g[0] * c, g[1] * c, g[2] * c + map.datum()];
-    let g = grid(goal);
+    let shape = window.shape;
+    let g = window.to_grid(map, goal);
     let sources = fmm::point_source(shape, c, &speed, [g[0] * c, g[1] * c, g[2] * c]);
     let cancelled = || control.is_cancelled();
     let times = fmm::arrival_times_cancellable(shape, c, &speed, &sources, None, &cancelled)?;
@@ -160,8 +194,8 @@ pub fn plan_path(
     control.report(Stage::Path, 0.0);
     let at = |p: [f64; 3]| {
         map.cell_of(p)
-            .map(|(i, j, k)| times[shape.index(i, j, k)])
-            .unwrap_or(f64::INFINITY)
+            .and_then(|cell| window.index(cell))
+            .map_or(f64::INFINITY, |n| times[n])
     };
     if !at(start).is_finite() {
         // Walk back from the goal to the first point of the zigzag the wave missed.
@@ -177,12 +211,12 @@ pub fn plan_path(
         });
     }
     let settings = DescentSettings {
-        max_steps: 40 * (nx + ny + nz) + 20 * corridor_columns,
+        max_steps: 40 * (shape.nx + shape.ny + shape.nz) + 20 * corridor_columns,
         ..DescentSettings::default()
     };
-    let path = fmm::descend(shape, &times, grid(start), grid(goal), &settings)
+    let path = fmm::descend(shape, &times, window.to_grid(map, start), g, &settings)
         .map_err(|e| Fm2Error::Descent(e.to_string()))?;
-    let mut points: Vec<[f64; 3]> = path.into_iter().map(to_metres).collect();
+    let mut points: Vec<[f64; 3]> = path.into_iter().map(|q| window.to_metres(map, q)).collect();
     if let Some(p) = points.first_mut() {
         *p = start;
     }
@@ -197,6 +231,7 @@ pub fn plan_path(
         start,
         goal,
         corridor_columns,
+        window_cells: window.shape.len(),
         timings: Fm2Timings {
             velocity,
             flight_level,

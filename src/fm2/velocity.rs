@@ -3,6 +3,8 @@
 use crate::fmm::{EikonalSolver, FastMarching, Order, Problem, Shape, Source};
 use crate::terrain::Map;
 
+use super::Window;
+
 /// W in 2D: the distance of each corridor cell from the nearest cell outside the
 /// corridor (a 2D FMM from all of them), scaled so that the largest is `w_max`
 /// (the paper's Fig. 7c–d: fastest on the zigzag's centre line). 0 outside.
@@ -48,18 +50,20 @@ pub fn velocity_2d(mask: &[bool], width: usize, height: usize, cell: f64, w_max:
     w
 }
 
-/// The 3D speeds: W extruded over the layers, terrain and obstacle cells 0, and
-/// Algorithm 1: w^p1 on each column's flight layer, w^p2 elsewhere, clamped below at
-/// `floor` so the wave still passes.
+/// The 3D speeds over `window`: W extruded over the layers, terrain and obstacle
+/// cells 0, and Algorithm 1: w^p1 on each column's flight layer, w^p2 elsewhere,
+/// clamped below at `floor` so the wave still passes. `w2` is row-major over the
+/// window's columns.
 pub fn flight_level_speeds(
     map: &Map,
+    window: &Window,
     w2: &[f64],
     level_m: f64,
     p1: f64,
     p2: f64,
     floor: f64,
 ) -> Vec<f64> {
-    let (nx, ny, nz) = (map.width(), map.height(), map.layers());
+    let Shape { nx, ny, nz } = window.shape;
     let mut w = vec![0.0; nx * ny * nz];
     for j in 0..ny {
         for i in 0..nx {
@@ -67,10 +71,13 @@ pub fn flight_level_speeds(
             if base <= 0.0 {
                 continue;
             }
-            let flight = map.flight_layer(i, j, level_m);
+            let (mi, mj) = (window.i0 + i, window.j0 + j);
+            let flight = map.flight_layer(mi, mj, level_m);
             let (on, off) = (base.powf(p1).max(floor), base.powf(p2).max(floor));
-            for k in map.blocked_layers(i, j)..nz {
-                w[i + nx * (j + ny * k)] = if Some(k) == flight { on } else { off };
+            let first = map.blocked_layers(mi, mj).max(window.k0);
+            for k in first..window.k0 + nz {
+                w[window.shape.index(i, j, k - window.k0)] =
+                    if Some(k) == flight { on } else { off };
             }
         }
     }

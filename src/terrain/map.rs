@@ -272,27 +272,31 @@ impl Map {
     /// over a cell peaks at a vertex of its patches: the centre, the edge midpoints
     /// or the corners, all averages of the 3 × 3 neighbourhood of centres.
     fn terrain_blocking(&self) -> Vec<u32> {
-        let (w, h) = (self.width as isize, self.height as isize);
-        let e = |i: isize, j: isize| {
-            let i = i.clamp(0, w - 1) as usize;
-            let j = j.clamp(0, h - 1) as usize;
-            self.elevation[i + self.width * j]
-        };
-        let mut out = vec![0u32; self.width * self.height];
-        for j in 0..h {
-            for i in 0..w {
-                let mut top = e(i, j);
-                for (di, dj) in [(-1, 0), (1, 0), (0, -1), (0, 1)] {
-                    top = top.max(0.5 * (e(i, j) + e(i + di, j + dj)));
-                }
-                for (di, dj) in [(-1, -1), (1, -1), (-1, 1), (1, 1)] {
-                    let corner = 0.25 * (e(i, j) + e(i + di, j) + e(i, j + dj) + e(i + di, j + dj));
-                    top = top.max(corner);
-                }
+        use rayon::prelude::*;
+        let (w, h) = (self.width, self.height);
+        let e = |i: usize, j: usize| self.elevation[i + w * j];
+        let mut out = vec![0u32; w * h];
+        out.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
+            // Beyond the map's edge the surface is flat: clamp the neighbours.
+            let (js, jn) = (j.saturating_sub(1), (j + 1).min(h - 1));
+            for (i, cell) in row.iter_mut().enumerate() {
+                let (iw, ie) = (i.saturating_sub(1), (i + 1).min(w - 1));
+                let centre = e(i, j);
+                let (west, east, south, north) = (e(iw, j), e(ie, j), e(i, js), e(i, jn));
+                // The peak is the largest of the centre, the edge midpoints (averages
+                // of two centres) and the corners (averages of four).
+                let nearest = west.max(east).max(south).max(north);
+                let corner = |a: f64, b: f64, d: f64| 0.25 * (centre + a + b + d);
+                let top = centre
+                    .max(0.5 * (centre + nearest))
+                    .max(corner(west, south, e(iw, js)))
+                    .max(corner(east, south, e(ie, js)))
+                    .max(corner(west, north, e(iw, jn)))
+                    .max(corner(east, north, e(ie, jn)));
                 let k = self.layer_of(top);
-                out[(i + w * j) as usize] = (k + 1).clamp(0, self.layers as i64) as u32;
+                *cell = (k + 1).clamp(0, self.layers as i64) as u32;
             }
-        }
+        });
         out
     }
 }

@@ -3,6 +3,7 @@
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 
 /// Parameters of a synthetic terrain; the default is the paper's grid.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
@@ -41,47 +42,95 @@ pub fn synthetic_elevation(t: &SyntheticTerrain) -> Vec<f64> {
     let top = t.layers as f64 * c;
     let mut rng = ChaCha8Rng::seed_from_u64(t.seed);
     let (ex, ey) = (w as f64 * c, h as f64 * c);
-    let mut z = vec![0.0f64; w * h];
 
-    // Features sized relative to the map, so a larger map gets more of them.
+    // Features sized relative to the map, so a larger map gets more of them. A
+    // Gaussian is separable, exp(−(dx² + dy²)/2σ²) = exp(−dx²/2σ²)·exp(−dy²/2σ²), so
+    // each feature keeps its x profile and rows are filled in parallel.
     let scale = (ex * ey).sqrt();
     let count = (6.0 * ex * ey / (1180.0 * 870.0)).clamp(6.0, 4000.0) as usize;
-    for n in 0..count {
-        let valley = n % 3 == 2;
-        let amplitude = if valley { -0.12 } else { 0.25 } * top * rng.random_range(0.5..1.0);
-        let sigma = (scale / 9.0).min(200.0) * rng.random_range(0.6..1.6);
-        let (cx, cy) = (rng.random_range(0.0..ex), rng.random_range(0.0..ey));
+    let features: Vec<Feature> = (0..count)
+        .map(|n| {
+            let valley = n % 3 == 2;
+            let amplitude = if valley { -0.12 } else { 0.25 } * top * rng.random_range(0.5..1.0);
+            let sigma = (scale / 9.0).min(200.0) * rng.random_range(0.6..1.6);
+            let (cx, cy) = (rng.random_range(0.0..ex), rng.random_range(0.0..ey));
+            Feature::new(amplitude, sigma, cx, cy, c, w, h)
+        })
+        .collect();
+    let noises: Vec<(ValueNoise, f64)> = [(120.0, 0.04), (40.0, 0.015)]
+        .into_iter()
+        .map(|(spacing, amplitude)| (ValueNoise::new(&mut rng, ex, ey, spacing), amplitude * top))
+        .collect();
+
+    let mut z = vec![0.0f64; w * h];
+    z.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
+        let y = (j as f64 + 0.5) * c;
+        for f in features.iter().filter(|f| (f.j0..f.j1).contains(&j)) {
+            let dy = y - f.cy;
+            let gy = f.amplitude * (-dy * dy / (2.0 * f.sigma * f.sigma)).exp();
+            for (v, gx) in row[f.i0..f.i1].iter_mut().zip(&f.profile) {
+                *v += gy * gx;
+            }
+        }
+        for (noise, amplitude) in &noises {
+            for (i, v) in row.iter_mut().enumerate() {
+                *v += amplitude * noise.at((i as f64 + 0.5) * c, y);
+            }
+        }
+    });
+    let (lo, hi) = z
+        .par_iter()
+        .fold(
+            || (f64::INFINITY, f64::NEG_INFINITY),
+            |(a, b), &v| (a.min(v), b.max(v)),
+        )
+        .reduce(
+            || (f64::INFINITY, f64::NEG_INFINITY),
+            |(a, b), (c, d)| (a.min(c), b.max(d)),
+        );
+    let span = (hi - lo).max(1e-9);
+    z.par_iter_mut()
+        .for_each(|v| *v = top * (0.05 + 0.40 * (*v - lo) / span));
+    z
+}
+
+/// One Gaussian peak or valley, with its x profile over the columns it reaches
+/// (3 σ either side).
+struct Feature {
+    amplitude: f64,
+    sigma: f64,
+    cy: f64,
+    i0: usize,
+    i1: usize,
+    j0: usize,
+    j1: usize,
+    profile: Vec<f64>,
+}
+
+impl Feature {
+    fn new(amplitude: f64, sigma: f64, cx: f64, cy: f64, c: f64, w: usize, h: usize) -> Self {
         let reach = 3.0 * sigma;
         let i0 = ((cx - reach) / c).floor().max(0.0) as usize;
         let i1 = (((cx + reach) / c).ceil().max(0.0) as usize).min(w);
         let j0 = ((cy - reach) / c).floor().max(0.0) as usize;
         let j1 = (((cy + reach) / c).ceil().max(0.0) as usize).min(h);
-        for j in j0..j1 {
-            let dy = (j as f64 + 0.5) * c - cy;
-            for i in i0..i1 {
+        let profile = (i0..i1.max(i0))
+            .map(|i| {
                 let dx = (i as f64 + 0.5) * c - cx;
-                z[i + w * j] += amplitude * (-(dx * dx + dy * dy) / (2.0 * sigma * sigma)).exp();
-            }
+                (-dx * dx / (2.0 * sigma * sigma)).exp()
+            })
+            .collect();
+        Self {
+            amplitude,
+            sigma,
+            cy,
+            i0,
+            i1: i1.max(i0),
+            j0,
+            j1,
+            profile,
         }
     }
-    for (octave, (spacing, amplitude)) in [(120.0, 0.04), (40.0, 0.015)].into_iter().enumerate() {
-        let noise = ValueNoise::new(&mut rng, ex, ey, spacing, octave);
-        for j in 0..h {
-            for i in 0..w {
-                let (x, y) = ((i as f64 + 0.5) * c, (j as f64 + 0.5) * c);
-                z[i + w * j] += amplitude * top * noise.at(x, y);
-            }
-        }
-    }
-    let (lo, hi) = z
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-            (a.min(v), b.max(v))
-        });
-    let span = (hi - lo).max(1e-9);
-    z.iter_mut()
-        .for_each(|v| *v = top * (0.05 + 0.40 * (*v - lo) / span));
-    z
 }
 
 /// Random values on a lattice, interpolated smoothly between lattice points.
@@ -92,7 +141,7 @@ struct ValueNoise {
 }
 
 impl ValueNoise {
-    fn new(rng: &mut ChaCha8Rng, ex: f64, ey: f64, spacing: f64, _octave: usize) -> Self {
+    fn new(rng: &mut ChaCha8Rng, ex: f64, ey: f64, spacing: f64) -> Self {
         let nx = (ex / spacing).ceil() as usize + 2;
         let ny = (ey / spacing).ceil() as usize + 2;
         let values = (0..nx * ny).map(|_| rng.random_range(-1.0..1.0)).collect();

@@ -1,0 +1,111 @@
+//! The part of the map FM² works on, so its cost grows with the corridor, not the map.
+
+use crate::fmm::Shape;
+use crate::terrain::Map;
+
+/// Layers kept above the highest flight layer of the corridor. The flight layer is
+/// the fast one (w^p1 against w^p2), so the path has no reason to climb higher unless
+/// something blocks it, and an obstacle's column already has its flight layer above
+/// the obstacle's top: the window grows to take it in.
+pub const HEADROOM_LAYERS: usize = 4;
+
+/// A box of the map's cells: columns [i0, i0 + nx) × [j0, j0 + ny), layers
+/// [k0, k0 + nz). Window indices are local: cell (i, j, k) of the window is cell
+/// (i0 + i, j0 + j, k0 + k) of the map.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Window {
+    /// First column along x.
+    pub i0: usize,
+    /// First column along y.
+    pub j0: usize,
+    /// First layer.
+    pub k0: usize,
+    /// Cell counts of the window.
+    pub shape: Shape,
+}
+
+impl Window {
+    /// The columns within `reach` metres of the polyline's bounding box, all layers.
+    pub fn around(map: &Map, polyline: &[[f64; 2]], reach: f64) -> Self {
+        let c = map.cell_size();
+        let (lo, hi) = crate::terrain::map::bbox(polyline);
+        let span = |lo: f64, hi: f64, n: usize| {
+            let a = ((lo - reach) / c).floor().clamp(0.0, n as f64) as usize;
+            let b = ((hi + reach) / c).ceil().clamp(0.0, n as f64) as usize;
+            (a, b.max(a))
+        };
+        let (i0, i1) = span(lo[0], hi[0], map.width());
+        let (j0, j1) = span(lo[1], hi[1], map.height());
+        Self {
+            i0,
+            j0,
+            k0: 0,
+            shape: Shape::new(i1 - i0, j1 - j0, map.layers()),
+        }
+    }
+
+    /// Narrow the layers to those the path can use over the columns of `mask`
+    /// (row-major over this window's columns): from the lowest free layer to
+    /// [`HEADROOM_LAYERS`] above the highest flight layer.
+    pub fn with_layers_for(self, map: &Map, mask: &[bool], level_m: f64) -> Self {
+        let (mut lo, mut hi) = (map.layers(), 0);
+        for (n, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
+            let (i, j) = (self.i0 + n % self.shape.nx, self.j0 + n / self.shape.nx);
+            lo = lo.min(map.blocked_layers(i, j));
+            if let Some(k) = map.flight_layer(i, j, level_m) {
+                hi = hi.max(k);
+            }
+        }
+        if lo >= map.layers() {
+            return Self {
+                shape: Shape::new(self.shape.nx, self.shape.ny, 1),
+                ..self
+            };
+        }
+        let top = (hi + 1 + HEADROOM_LAYERS).min(map.layers()).max(lo + 1);
+        Self {
+            k0: lo,
+            shape: Shape::new(self.shape.nx, self.shape.ny, top - lo),
+            ..self
+        }
+    }
+
+    /// The map's cell (i, j, k) as a window index, if inside.
+    pub fn index(&self, cell: (usize, usize, usize)) -> Option<usize> {
+        let (i, j, k) = cell;
+        let s = self.shape;
+        let inside = (self.i0..self.i0 + s.nx).contains(&i)
+            && (self.j0..self.j0 + s.ny).contains(&j)
+            && (self.k0..self.k0 + s.nz).contains(&k);
+        inside.then(|| s.index(i - self.i0, j - self.j0, k - self.k0))
+    }
+
+    /// A point in metres as window grid units (cell (i, j, k) spans [i, i + 1) …).
+    pub fn to_grid(&self, map: &Map, p: [f64; 3]) -> [f64; 3] {
+        let c = map.cell_size();
+        [
+            p[0] / c - self.i0 as f64,
+            p[1] / c - self.j0 as f64,
+            (p[2] - map.datum()) / c - self.k0 as f64,
+        ]
+    }
+
+    /// Window grid units back to metres.
+    pub fn to_metres(&self, map: &Map, g: [f64; 3]) -> [f64; 3] {
+        let c = map.cell_size();
+        [
+            (g[0] + self.i0 as f64) * c,
+            (g[1] + self.j0 as f64) * c,
+            (g[2] + self.k0 as f64) * c + map.datum(),
+        ]
+    }
+
+    /// The polyline in the window's frame (metres from its south-west corner).
+    pub fn local_polyline(&self, map: &Map, polyline: &[[f64; 2]]) -> Vec<[f64; 2]> {
+        let (dx, dy) = (
+            self.i0 as f64 * map.cell_size(),
+            self.j0 as f64 * map.cell_size(),
+        );
+        polyline.iter().map(|p| [p[0] - dx, p[1] - dy]).collect()
+    }
+}
