@@ -109,3 +109,57 @@ impl Window {
         polyline.iter().map(|p| [p[0] - dx, p[1] - dy]).collect()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::terrain::{synthetic_elevation, SyntheticTerrain};
+
+    #[test]
+    fn the_window_holds_every_free_cell_the_path_can_use_over_the_corridor() {
+        let t = SyntheticTerrain::default();
+        let map = Map::new(
+            t.width,
+            t.height,
+            t.layers,
+            t.cell_size_m,
+            0.0,
+            synthetic_elevation(&t),
+        )
+        .unwrap();
+        let line = [
+            [300.0, 200.0],
+            [800.0, 260.0],
+            [820.0, 340.0],
+            [310.0, 290.0],
+        ];
+        let radius = 20.0;
+        let cols = Window::around(&map, &line, radius + 10.0);
+        let (w, h) = (cols.shape.nx, cols.shape.ny);
+        let mask = crate::fm2::corridor_mask(w, h, 10.0, &cols.local_polyline(&map, &line), radius);
+        let win = cols.with_layers_for(&map, &mask, 10.0);
+        assert!(win.shape.len() < map.width() * map.height() * map.layers() / 4);
+        let global = crate::fm2::corridor_mask(map.width(), map.height(), 10.0, &line, radius);
+        for j in 0..map.height() {
+            for i in 0..map.width() {
+                if !global[i + map.width() * j] {
+                    continue;
+                }
+                // Every corridor column: from its first free layer to HEADROOM above its
+                // flight layer, all inside the window.
+                let top = map.flight_layer(i, j, 10.0).unwrap() + HEADROOM_LAYERS;
+                for k in map.blocked_layers(i, j)..=top.min(map.layers() - 1) {
+                    assert!(
+                        win.index((i, j, k)).is_some(),
+                        "cell {i},{j},{k} outside {win:?}"
+                    );
+                }
+                assert!(mask[(i - win.i0) + w * (j - win.j0)]);
+            }
+        }
+        // Metres round-trip through window grid units.
+        let p = [512.5, 301.25, 120.0];
+        let back = win.to_metres(&map, win.to_grid(&map, p));
+        assert!(p.iter().zip(back).all(|(a, b)| (a - b).abs() < 1e-9));
+    }
+}

@@ -7,25 +7,29 @@
 //! queue later only touches this file.
 
 /// Marks a cell that is not in the heap.
-const ABSENT: usize = usize::MAX;
+const ABSENT: u32 = u32::MAX;
 
 /// Min-heap of (time, cell), with each cell's slot tracked for decrease-key.
+///
+/// Cells and slots are stored as `u32`: it halves the slot array and packs the
+/// entries, which the profile showed memory-bound. Grids beyond 2³² − 1 cells are far
+/// past any limit the planner accepts (34 GB of times alone).
 ///
 /// Reused across solves to keep its allocations.
 #[derive(Debug, Default)]
 pub(crate) struct TrialHeap {
     /// Heap-ordered entries: `entries[i].0 <= entries[child].0`.
-    entries: Vec<(f64, usize)>,
+    entries: Vec<(f64, u32)>,
     /// Slot of each cell in `entries`, or ABSENT.
-    slot: Vec<usize>,
+    slot: Vec<u32>,
 }
 
 impl TrialHeap {
-    /// Empty the heap for a grid of `cells` cells, keeping capacity.
+    /// Empty the heap for a grid of `cells` cells (at most 2³² − 1), keeping capacity.
     pub fn reset(&mut self, cells: usize) {
         self.entries.clear();
         self.slot.clear();
-        self.slot.resize(cells, ABSENT);
+        self.slot.resize(cells.min(ABSENT as usize), ABSENT);
     }
 
     /// Queue `cell` at `time`, or lower its time if it is queued already (a time
@@ -34,11 +38,11 @@ impl TrialHeap {
     pub fn push_or_decrease(&mut self, time: f64, cell: usize) {
         let s = self.slot[cell];
         if s == ABSENT {
-            self.entries.push((time, cell));
+            self.entries.push((time, cell as u32));
             self.sift_up(self.entries.len() - 1);
-        } else if time < self.entries[s].0 {
-            self.entries[s].0 = time;
-            self.sift_up(s);
+        } else if time < self.entries[s as usize].0 {
+            self.entries[s as usize].0 = time;
+            self.sift_up(s as usize);
         }
     }
 
@@ -54,8 +58,8 @@ impl TrialHeap {
             self.sift_down(0);
             top
         };
-        self.slot[top.1] = ABSENT;
-        Some(top)
+        self.slot[top.1 as usize] = ABSENT;
+        Some((top.0, top.1 as usize))
     }
 
     /// Move the entry at `i` up to its place, shifting parents down into the hole.
@@ -69,11 +73,11 @@ impl TrialHeap {
                 break;
             }
             self.entries[i] = p;
-            self.slot[p.1] = i;
+            self.slot[p.1 as usize] = i as u32;
             i = parent;
         }
         self.entries[i] = e;
-        self.slot[e.1] = i;
+        self.slot[e.1 as usize] = i as u32;
     }
 
     /// Move the entry at `i` down to its place, shifting the smallest child up.
@@ -101,11 +105,11 @@ impl TrialHeap {
             }
             let child = self.entries[best];
             self.entries[i] = child;
-            self.slot[child.1] = i;
+            self.slot[child.1 as usize] = i as u32;
             i = best;
         }
         self.entries[i] = e;
-        self.slot[e.1] = i;
+        self.slot[e.1 as usize] = i as u32;
     }
 }
 

@@ -131,7 +131,8 @@ impl EikonalSolver for FastMarching {
         let mut t = vec![f64::INFINITY; n];
         // A cell size that is not a positive length makes every time meaningless:
         // report nothing reached rather than NaNs.
-        if n == 0 || !(h.is_finite() && h > 0.0) {
+        // The heap stores cells as u32; a grid that large is far past any limit.
+        if n == 0 || n >= u32::MAX as usize || !(h.is_finite() && h > 0.0) {
             return Ok(t);
         }
         let (nx, ny, nz) = (shape.nx, shape.ny, shape.nz);

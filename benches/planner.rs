@@ -1,0 +1,206 @@
+//! Criterion benchmarks of the planner's stages (issue 5). Fixtures are built outside
+//! the timed loops, and every benchmark checks its answer against a reference first.
+//!
+//! Run: `cargo bench --bench planner` (add `-- NAME` to pick one).
+
+use std::f64::consts::PI;
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use fm2cover::control::Control;
+use fm2cover::coverage;
+use fm2cover::fm2::{self, Fm2Settings};
+use fm2cover::fmm::{self, Shape};
+use fm2cover::optimize::{minimize, Boundary, Bounds, DeSettings};
+use fm2cover::request::Limits;
+use fm2cover::{examples, export, plan};
+
+/// An L-shape whose Ct at α = 0 with D = 100 is worked out by hand: strips
+/// [0, 600] × 2 and [0, 250] × 3; turns take the outer values, so the bands are 600,
+/// 600, 600, 250, 250 and four arcs of π·100/2.
+fn l_shape() -> (Vec<[f64; 2]>, f64) {
+    let poly = vec![
+        [0.0, 0.0],
+        [600.0, 0.0],
+        [600.0, 200.0],
+        [250.0, 200.0],
+        [250.0, 500.0],
+        [0.0, 500.0],
+    ];
+    (poly, 2300.0 + 200.0 * PI)
+}
+
+/// A 500 × 300 rectangle with 50 vertices on each side, rotated by 30°: at α = 30°
+/// its cost is the rectangle's closed form, ceil(300/80) = 4 bands of 500 m and 3 arcs.
+fn rotated_rectangle_200() -> (Vec<[f64; 2]>, f64) {
+    let corners = [[0.0, 0.0], [500.0, 0.0], [500.0, 300.0], [0.0, 300.0]];
+    let (s, c) = (30f64.to_radians().sin(), 30f64.to_radians().cos());
+    let mut poly = Vec::new();
+    for k in 0..4 {
+        let (a, b) = (corners[k], corners[(k + 1) % 4]);
+        for q in 0..50 {
+            let t = q as f64 / 50.0;
+            let (x, y) = (a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]));
+            poly.push([1000.0 + c * x - s * y, 1000.0 + s * x + c * y]);
+        }
+    }
+    (poly, 4.0 * 500.0 + 3.0 * PI * 40.0)
+}
+
+fn zigzag_cost(cr: &mut Criterion) {
+    for (name, (poly, want), d, alpha) in [
+        ("ct/6_vertices", l_shape(), 100.0, 0.0),
+        ("ct/200_vertices", rotated_rectangle_200(), 80.0, 30.0),
+    ] {
+        let got = coverage::cost(&poly, alpha, d);
+        assert!((got - want).abs() < 1e-6 * want, "{name}: {got} vs {want}");
+        cr.bench_function(name, |b| {
+            b.iter(|| coverage::cost(black_box(&poly), black_box(alpha), d))
+        });
+    }
+}
+
+fn differential_evolution(cr: &mut Criterion) {
+    let poly = examples::paper().area.polygon.unwrap();
+    let bounds = Bounds {
+        lo: vec![0.0],
+        hi: vec![360.0],
+        boundary: Boundary::Wrap,
+    };
+    let sweep = (0..7200)
+        .map(|k| coverage::cost(&poly, k as f64 * 0.05, 80.0))
+        .fold(f64::INFINITY, f64::min);
+    let run = || {
+        minimize(
+            |x: &[f64]| coverage::cost(&poly, x[0], 80.0),
+            &bounds,
+            &DeSettings::default(),
+            &Control::new(),
+        )
+        .unwrap()
+    };
+    let out = run();
+    assert_eq!(out.evaluations.len(), 600);
+    assert!(
+        out.best.cost <= sweep * 1.001,
+        "DE {} vs sweep {sweep}",
+        out.best.cost
+    );
+    cr.bench_function("de/paper", |b| b.iter(run));
+}
+
+fn fmm_3d(cr: &mut Criterion) {
+    let mut group = cr.benchmark_group("fmm3d");
+    group.sample_size(10);
+    for (name, (nx, ny, nz)) in [
+        ("paper_grid", (118, 87, 40)),
+        ("4x", (236, 174, 40)),
+        ("16x", (472, 348, 40)),
+    ] {
+        let shape = Shape::new(nx, ny, nz);
+        let h = 10.0;
+        let speed = vec![1.0; shape.len()];
+        let centre = [
+            nx as f64 * h / 2.0,
+            ny as f64 * h / 2.0,
+            nz as f64 * h / 2.0,
+        ];
+        let sources = fmm::point_source(shape, h, &speed, centre);
+        let times = fmm::arrival_times(shape, h, &speed, &sources);
+        // Reference: Euclidean distance; beyond 10 cells within the solver's 2.3 % bound.
+        let mut worst = 0.0f64;
+        for n in (0..shape.len()).step_by(97) {
+            let (i, j, k) = shape.coords(n);
+            let p = [
+                (i as f64 + 0.5) * h,
+                (j as f64 + 0.5) * h,
+                (k as f64 + 0.5) * h,
+            ];
+            let d = ((p[0] - centre[0]).powi(2)
+                + (p[1] - centre[1]).powi(2)
+                + (p[2] - centre[2]).powi(2))
+            .sqrt();
+            if d > 10.0 * h {
+                worst = worst.max((times[n] - d).abs() / d);
+            }
+        }
+        assert!(worst < 0.031, "{name}: {worst}");
+        group.bench_function(name, |b| {
+            b.iter(|| fmm::arrival_times(shape, h, black_box(&speed), &sources))
+        });
+    }
+    group.finish();
+}
+
+fn fm2_and_plan(cr: &mut Criterion) {
+    let req = examples::paper();
+    let limits = Limits::default();
+    let problem = req.parse(&limits).unwrap();
+    let reference = plan::plan(&req, &limits, &Control::new()).unwrap();
+    let p = &problem.params;
+    let settings = Fm2Settings {
+        flight_level_m: p.flight_level_m,
+        p1: p.p1,
+        p2: p.p2,
+        corridor_radius_m: p.corridor_radius_m,
+        w_max: p.w_max,
+        speed_floor: 1e-3,
+        max_cells: limits.max_fm2_cells,
+    };
+    let path = fm2::plan_path(&problem.map, &reference.zigzag, &settings, &Control::new()).unwrap();
+    assert_eq!(
+        path.points, reference.path,
+        "FM² alone gives the plan's path"
+    );
+    assert!(path.points.iter().all(|q| problem.map.is_free_point(*q)));
+    cr.bench_function("fm2/paper", |b| {
+        b.iter(|| {
+            fm2::plan_path(
+                &problem.map,
+                black_box(&reference.zigzag),
+                &settings,
+                &Control::new(),
+            )
+            .unwrap()
+        })
+    });
+
+    // The whole plan: the cost is Ct at its α, recomputed independently.
+    let ct = coverage::cost(
+        &req.area.polygon.clone().unwrap(),
+        reference.alpha_deg,
+        80.0,
+    );
+    assert!((reference.cost_m - ct).abs() < 1e-9 * ct);
+    cr.bench_function("plan/paper", |b| {
+        b.iter(|| {
+            let r = plan::plan(black_box(&req), &limits, &Control::new()).unwrap();
+            assert_eq!(r.alpha_deg, reference.alpha_deg);
+            r
+        })
+    });
+
+    let gj = serde_json::to_string(&export::plan_geojson(&reference).unwrap()).unwrap();
+    let back: serde_json::Value = serde_json::from_str(&gj).unwrap();
+    assert_eq!(
+        back["features"][2]["geometry"]["coordinates"]
+            .as_array()
+            .unwrap()
+            .len(),
+        reference.path.len()
+    );
+    cr.bench_function("geojson/paper", |b| {
+        b.iter(|| {
+            serde_json::to_string(&export::plan_geojson(black_box(&reference)).unwrap()).unwrap()
+        })
+    });
+}
+
+criterion_group!(
+    benches,
+    zigzag_cost,
+    differential_evolution,
+    fmm_3d,
+    fm2_and_plan
+);
+criterion_main!(benches);
