@@ -13,5 +13,6 @@ pub mod fm2;
 pub mod fmm;
 pub mod optimize;
 pub mod plan;
+pub mod replan;
 pub mod request;
 pub mod terrain;

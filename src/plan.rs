@@ -255,7 +255,7 @@ pub fn plan(
     let fm2_ms = ms(t);
 
     let t = Instant::now();
-    let flight_level = adherence(&problem, &path.points);
+    let flight_level = adherence(&problem.map, p.flight_level_m, &path.points);
     let xy: Vec<[f64; 2]> = path.points.iter().map(|p| [p[0], p[1]]).collect();
     let (area_m2, covered_fraction) =
         coverage::footprint_coverage(problem.area.vertices(), &xy, p.band_spacing_m / 2.0);
@@ -295,13 +295,7 @@ pub fn plan(
         },
         corridor_columns: path.corridor_columns,
         fm2_cells: path.window_cells,
-        grid: GridReport {
-            width: map.width(),
-            height: map.height(),
-            layers: map.layers(),
-            cell_size_m: map.cell_size(),
-            datum_m: map.datum(),
-        },
+        grid: grid_report(map),
         area: zz.area,
         origin: zz.origin,
         timings_ms: Timings {
@@ -448,12 +442,23 @@ fn fm2_error(e: Fm2Error) -> PlanError {
     }
 }
 
-fn adherence(problem: &Problem, points: &[[f64; 3]]) -> FlightLevelReport {
-    let level = problem.params.flight_level_m;
+/// The grid's sizes, as reported.
+pub fn grid_report(map: &crate::terrain::Map) -> GridReport {
+    GridReport {
+        width: map.width(),
+        height: map.height(),
+        layers: map.layers(),
+        cell_size_m: map.cell_size(),
+        datum_m: map.datum(),
+    }
+}
+
+/// Flight-level adherence of `points` against ground(x, y) + `level`.
+pub fn adherence(map: &crate::terrain::Map, level: f64, points: &[[f64; 3]]) -> FlightLevelReport {
     let n = points.len().max(1) as f64;
     let (mut sum_abs, mut sum_sq, mut max_abs, mut min_clear) = (0.0, 0.0, 0.0f64, f64::INFINITY);
     for p in points {
-        let ground = problem.map.ground(p[0], p[1]);
+        let ground = map.ground(p[0], p[1]);
         let err = p[2] - (ground + level);
         sum_abs += err.abs();
         sum_sq += err * err;

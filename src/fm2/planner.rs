@@ -119,7 +119,6 @@ pub fn plan_path(
     s: &Fm2Settings,
     control: &Control,
 ) -> Result<Fm2Path, Fm2Error> {
-    let c = map.cell_size();
     let [ex, ey] = map.extent();
     if let Some(p) = zigzag
         .iter()
@@ -141,6 +140,26 @@ pub fn plan_path(
         y: last[1],
     })?;
 
+    solve_between(map, zigzag, s, control, start, goal, false)
+}
+
+/// FM² along `polyline` from `start` to `goal` (both free points in metres): the
+/// corridor around the polyline, its window, the speeds, arrival times from the goal
+/// and the descent from the start. With `stop_at_start` the wave stops as soon as it
+/// reaches the start's cell: cells accepted by then hold final times and every other
+/// cell a time no lower than the start's, so the descent is unchanged.
+pub fn solve_between(
+    map: &Map,
+    polyline: &[[f64; 2]],
+    s: &Fm2Settings,
+    control: &Control,
+    start: [f64; 3],
+    goal: [f64; 3],
+    stop_at_start: bool,
+) -> Result<Fm2Path, Fm2Error> {
+    let c = map.cell_size();
+    let zigzag = polyline;
+    let first = zigzag.first().copied().unwrap_or([start[0], start[1]]);
     let t = Instant::now();
     control.report(Stage::Velocity, 0.0);
     // Work on the corridor's box only: everything outside it is blocked anyway.
@@ -186,7 +205,12 @@ pub fn plan_path(
     let g = window.to_grid(map, goal);
     let sources = fmm::point_source(shape, c, &speed, [g[0] * c, g[1] * c, g[2] * c]);
     let cancelled = || control.is_cancelled();
-    let times = fmm::arrival_times_cancellable(shape, c, &speed, &sources, None, &cancelled)?;
+    let stop = if stop_at_start {
+        map.cell_of(start).and_then(|cell| window.index(cell))
+    } else {
+        None
+    };
+    let times = fmm::arrival_times_cancellable(shape, c, &speed, &sources, stop, &cancelled)?;
     let arrival = ms(t);
     control.report(Stage::Arrival, 1.0);
 
@@ -272,7 +296,7 @@ pub fn flight_point(map: &Map, xy: [f64; 2], level_m: f64) -> Option<[f64; 3]> {
 ///
 /// Columns are blocked from the ground up, so any height above the column's first
 /// free height (and below the ceiling) is free: the passes only ever need that bound.
-fn follow_terrain(map: &Map, points: &mut Vec<[f64; 3]>, level_m: f64) {
+pub(crate) fn follow_terrain(map: &Map, points: &mut Vec<[f64; 3]>, level_m: f64) {
     let c = map.cell_size();
     resample(points, 0.5 * c);
     let margin = 1e-3 * c;

@@ -1,0 +1,596 @@
+//! Replanning in flight (the paper's fourth contribution): a new path from where the
+//! UAV is, around obstacles that appeared, along the rest of the zigzag.
+//!
+//! No DE runs: the band angle is the plan's. The old path is kept where nothing
+//! changed; FM² runs only on the stretch of corridor from the UAV to a point of the
+//! old path past the last column the new obstacles change (the rejoin point), with
+//! the wave stopped as soon as it reaches the UAV. The old path's suffix is spliced
+//! on after the rejoin point.
+
+use std::time::{Instant, SystemTime};
+
+use geo::{Buffer, LineString, Polygon};
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use crate::control::{Control, Stage};
+use crate::coverage;
+use crate::fm2::{self, Fm2Error, Fm2Settings, Window};
+use crate::plan::{self, CostAngle, DeReport, PlanError, PlanResult, Timings};
+use crate::request::{
+    AreaPolygon, AreaSpec, FieldError, InvalidRequest, Limits, MapSpec, ParamsSpec, PlanRequest,
+};
+use crate::terrain::Obstacle;
+
+/// Where the UAV is: `[x, y, z]` in the map frame (metres), or WGS84 with an
+/// absolute altitude (needs `map.origin`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(untagged)]
+pub enum PositionSpec {
+    /// Local metres, z in the map's vertical datum.
+    Local([f64; 3]),
+    /// Longitude and latitude in degrees, altitude in metres (the map's datum).
+    Geo {
+        /// Longitude (degrees).
+        lon: f64,
+        /// Latitude (degrees).
+        lat: f64,
+        /// Altitude (metres, the map's vertical datum).
+        alt_m: f64,
+    },
+}
+
+/// An obstacle that appeared during the flight.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct NewObstacle {
+    /// Vertices in the local frame (metres).
+    #[schema(value_type = Vec<Vec<f64>>)]
+    pub polygon: Vec<[f64; 2]>,
+    /// Absolute height of the top (metres, the map's datum).
+    pub top_m: f64,
+    /// When it stops mattering (RFC 3339); an obstacle already expired is ignored.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub expires_at: Option<String>,
+}
+
+/// A replan request: the plan's own map, area and parameters, its α, the UAV's
+/// position and the new obstacles.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ReplanRequest {
+    /// The original request's map.
+    pub map: MapSpec,
+    /// The original request's area.
+    pub area: AreaSpec,
+    /// The original request's parameters.
+    #[serde(default)]
+    pub params: ParamsSpec,
+    /// α of the plan being flown (degrees).
+    pub alpha_deg: f64,
+    /// Where the UAV is now.
+    pub position: PositionSpec,
+    /// How far along the zigzag the UAV is (metres along Ct); by default the
+    /// zigzag's point nearest to the position.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub progress_m: Option<f64>,
+    /// The obstacles that appeared.
+    #[serde(default)]
+    pub obstacles: Vec<NewObstacle>,
+    /// The id of the job whose plan is being flown, if the service still holds it:
+    /// its path is reused instead of recomputed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plan_id: Option<String>,
+    /// Clearance kept from new obstacles (default one cell).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clearance_m: Option<f64>,
+    /// How far the UAV may be from the zigzag (default the corridor radius).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_offset_m: Option<f64>,
+}
+
+/// What the replan changed against the old path.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ReplanChanges {
+    /// New path length minus the old path's, both from the UAV to the goal (m).
+    pub added_length_m: f64,
+    /// First point where the new path is more than a cell from the old one.
+    #[schema(value_type = Option<Vec<f64>>)]
+    pub leaves_old_at: Option<[f64; 3]>,
+    /// Last point where it is more than a cell from the old one.
+    #[schema(value_type = Option<Vec<f64>>)]
+    pub rejoins_old_at: Option<[f64; 3]>,
+    /// Where along the zigzag (m) the UAV was taken to be.
+    pub progress_m: f64,
+    /// Where along the zigzag (m) the new path joins the old one; equal to
+    /// `progress_m` when no new obstacle touched the rest of the corridor.
+    pub rejoin_progress_m: f64,
+    /// New obstacles taken into account (not expired).
+    pub obstacles_used: usize,
+    /// Whether the old path came from the held job (`plan_id`) instead of a new FM².
+    pub reused_plan: bool,
+    /// Cells the local FM² solved on.
+    pub local_fm2_cells: usize,
+}
+
+/// A replan's answer: a plan's fields for the path from the UAV to the goal, and
+/// what changed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ReplanResult {
+    /// The plan from the UAV's position.
+    #[serde(flatten)]
+    pub plan: PlanResult,
+    /// What changed.
+    pub changes: ReplanChanges,
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+fn invalid(pointer: &str, message: impl Into<String>) -> PlanError {
+    PlanError::Invalid(InvalidRequest(vec![FieldError::new(pointer, message)]))
+}
+
+/// Replan. `held` is the held job's result when `plan_id` named one.
+pub fn replan(
+    req: &ReplanRequest,
+    limits: &Limits,
+    control: &Control,
+    held: Option<&PlanResult>,
+) -> Result<ReplanResult, PlanError> {
+    let t0 = Instant::now();
+    control.report(Stage::Validate, 0.0);
+    let base = PlanRequest {
+        map: req.map.clone(),
+        area: req.area.clone(),
+        params: req.params.clone(),
+    };
+    let problem = base.parse(limits)?;
+    let p = &problem.params;
+    let map = &problem.map;
+    let c = map.cell_size();
+    if !req.alpha_deg.is_finite() {
+        return Err(invalid("/alpha_deg", "must be a finite number of degrees"));
+    }
+    let position = match req.position {
+        PositionSpec::Local(q) => q,
+        PositionSpec::Geo { lon, lat, alt_m } => {
+            let origin = map
+                .origin()
+                .ok_or_else(|| invalid("/map/origin", "a lon/lat position needs map.origin"))?;
+            let [x, y] = origin.to_local(lon, lat);
+            [x, y, alt_m]
+        }
+    };
+    if !position.iter().all(|v| v.is_finite()) {
+        return Err(invalid("/position", "coordinates must be finite numbers"));
+    }
+    let clearance = req.clearance_m.unwrap_or(c);
+    if !(clearance.is_finite() && clearance >= 0.0) {
+        return Err(invalid(
+            "/clearance_m",
+            "must be a non-negative number of metres",
+        ));
+    }
+    let max_offset = req.max_offset_m.unwrap_or(p.corridor_radius_m);
+    if !(max_offset.is_finite() && max_offset >= 0.0) || max_offset > p.corridor_radius_m {
+        return Err(invalid(
+            "/max_offset_m",
+            format!(
+                "must be between 0 and the corridor radius ({} m)",
+                p.corridor_radius_m
+            ),
+        ));
+    }
+
+    // The new map: the plan's, with the new obstacles inflated by the clearance.
+    let now = SystemTime::now();
+    let mut new_map = map.clone();
+    let mut used = Vec::new();
+    for (n, o) in req.obstacles.iter().enumerate() {
+        let at = format!("/obstacles/{n}");
+        if let Some(when) = &o.expires_at {
+            let expiry = humantime::parse_rfc3339_weak(when).map_err(|e| {
+                invalid(
+                    &format!("{at}/expires_at"),
+                    format!("not an RFC 3339 time: {e}"),
+                )
+            })?;
+            if expiry <= now {
+                continue;
+            }
+        }
+        if !o.top_m.is_finite() {
+            return Err(invalid(&format!("{at}/top_m"), "must be a finite number"));
+        }
+        let ring = AreaPolygon::parse(&o.polygon, &format!("{at}/polygon"), limits.max_vertices)
+            .map_err(|e| PlanError::Invalid(InvalidRequest(vec![e])))?;
+        for inflated in inflate(ring.vertices(), clearance) {
+            new_map.add_obstacle(Obstacle {
+                polygon: inflated,
+                top_m: o.top_m + clearance,
+            });
+        }
+        used.push(n);
+    }
+    if !new_map.is_free_point(position) {
+        return Err(invalid(
+            "/position",
+            format!(
+                "({:.1}, {:.1}, {:.1}) lies outside the map, in terrain or in an obstacle",
+                position[0], position[1], position[2]
+            ),
+        ));
+    }
+
+    // The zigzag of the plan being flown and where the UAV is along it.
+    let zz = coverage::zigzag(problem.area.vertices(), req.alpha_deg, p.band_spacing_m);
+    let line = zz.polyline(2.0);
+    let along = Along::new(&line);
+    let progress = match req.progress_m {
+        Some(s) if !(s.is_finite() && (0.0..=along.total + 1e-6).contains(&s)) => {
+            return Err(invalid(
+                "/progress_m",
+                format!(
+                    "must be between 0 and the zigzag's length ({:.1} m)",
+                    along.total
+                ),
+            ))
+        }
+        Some(s) => s,
+        None => along.project([position[0], position[1]]).0,
+    };
+    let on_line = along.point_at(progress);
+    let offset = (on_line[0] - position[0]).hypot(on_line[1] - position[1]);
+    if offset > max_offset + 1e-9 {
+        return Err(invalid(
+            "/position",
+            format!("{offset:.1} m from the zigzag at {progress:.1} m along it: more than the {max_offset} m allowed"),
+        ));
+    }
+    let validate = ms(t0);
+    control.checkpoint()?;
+
+    let settings = Fm2Settings {
+        flight_level_m: p.flight_level_m,
+        p1: p.p1,
+        p2: p.p2,
+        corridor_radius_m: p.corridor_radius_m,
+        w_max: p.w_max,
+        speed_floor: 1e-3,
+        max_cells: limits.max_fm2_cells,
+    };
+    let fm2_error = |e: Fm2Error| PlanError::Infeasible {
+        pointer: "/position".into(),
+        message: e.to_string(),
+    };
+
+    // The old path from the UAV on: the held plan's, or FM² on the old map.
+    let t = Instant::now();
+    let reused = held.is_some();
+    let old_full: Vec<[f64; 3]> = match held {
+        Some(r) => r.path.clone(),
+        None => {
+            let rest = along.sub_line(progress, along.total, Some([position[0], position[1]]));
+            let goal = fm2::flight_point(map, *line.last().unwrap_or(&on_line), p.flight_level_m)
+                .ok_or_else(|| {
+                fm2_error(Fm2Error::Blocked {
+                    what: "goal",
+                    x: 0.0,
+                    y: 0.0,
+                })
+            })?;
+            fm2::solve_between(map, &rest, &settings, control, position, goal, true)
+                .map_err(fm2_error)?
+                .points
+        }
+    };
+    let old_params: Vec<f64> = old_full
+        .iter()
+        .map(|q| along.project([q[0], q[1]]).0)
+        .collect();
+    let from = nearest_index(&old_full, position, &old_params, progress);
+    let old_rest = &old_full[from..];
+    let old_rest_params = &old_params[from..];
+    let old_ms = ms(t);
+    control.checkpoint()?;
+
+    // Which columns of the rest of the corridor did the new obstacles change?
+    let rest_line = along.sub_line(progress, along.total, None);
+    let cols = Window::around(map, &rest_line, p.corridor_radius_m + c);
+    let mask = fm2::corridor_mask(
+        cols.shape.nx,
+        cols.shape.ny,
+        c,
+        &cols.local_polyline(map, &rest_line),
+        p.corridor_radius_m,
+    );
+    let mut changed_last: Option<f64> = None;
+    for (n, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
+        let (i, j) = (cols.i0 + n % cols.shape.nx, cols.j0 + n / cols.shape.nx);
+        if new_map.blocked_layers(i, j) != map.blocked_layers(i, j) {
+            let s = along
+                .project([(i as f64 + 0.5) * c, (j as f64 + 0.5) * c])
+                .0;
+            if s >= progress - p.corridor_radius_m {
+                changed_last = Some(changed_last.map_or(s, |v: f64| v.max(s)));
+            }
+        }
+    }
+
+    let t = Instant::now();
+    control.report(Stage::Arrival, 0.0);
+    let (path, rejoin, local_cells, timings) = match changed_last {
+        None => (
+            std::iter::once(position)
+                .chain(old_rest.iter().skip(1).copied())
+                .collect::<Vec<_>>(),
+            progress,
+            0,
+            None,
+        ),
+        Some(last) => {
+            // Rejoin a corridor's width plus a band's spacing past the last change, so the
+            // wave has room to come back to the flight level.
+            let target = (last + p.corridor_radius_m + p.band_spacing_m).min(along.total);
+            let k = old_rest_params
+                .iter()
+                .position(|s| *s >= target)
+                .unwrap_or(old_rest.len() - 1);
+            let (rejoin_point, rejoin_s) = (old_rest[k], old_rest_params[k].min(along.total));
+            let local = along.sub_line(progress, rejoin_s, Some([position[0], position[1]]));
+            let mut local = local;
+            local.push([rejoin_point[0], rejoin_point[1]]);
+            let solved = fm2::solve_between(
+                &new_map,
+                &local,
+                &settings,
+                control,
+                position,
+                rejoin_point,
+                true,
+            )
+            .map_err(|e| match e {
+                Fm2Error::CorridorCut { x, y } => blocking_obstacle(req, &used, [x, y]),
+                other => fm2_error(other),
+            })?;
+            let mut path = solved.points;
+            path.extend(old_rest.iter().skip(k + 1).copied());
+            (path, rejoin_s, solved.window_cells, Some(solved.timings))
+        }
+    };
+    let fm2_ms = ms(t);
+
+    let t = Instant::now();
+    let length = |pts: &[[f64; 3]]| -> f64 { pts.windows(2).map(|w| dist3(w[0], w[1])).sum() };
+    let (path_length_m, old_length) = (length(&path), length(old_rest));
+    let far = |q: &[f64; 3]| distance_to_polyline(*q, old_rest) > c;
+    let changes = ReplanChanges {
+        added_length_m: path_length_m - old_length,
+        leaves_old_at: path.iter().find(|q| far(q)).copied(),
+        rejoins_old_at: path.iter().rev().find(|q| far(q)).copied(),
+        progress_m: progress,
+        rejoin_progress_m: rejoin,
+        obstacles_used: used.len(),
+        reused_plan: reused,
+        local_fm2_cells: local_cells,
+    };
+    let flight_level = plan::adherence(map, p.flight_level_m, &path);
+    let xy: Vec<[f64; 2]> = path.iter().map(|q| [q[0], q[1]]).collect();
+    let (area_m2, covered_fraction) =
+        coverage::footprint_coverage(problem.area.vertices(), &xy, p.band_spacing_m / 2.0);
+    let metrics = ms(t);
+    control.report(Stage::Done, 1.0);
+    let ft = timings.unwrap_or_default();
+    let cost = zz.cost_m;
+    let row = CostAngle {
+        cost_m: cost,
+        alpha_deg: req.alpha_deg,
+    };
+    Ok(ReplanResult {
+        plan: PlanResult {
+            alpha_deg: req.alpha_deg,
+            cost_m: cost,
+            zigzag: line,
+            bands: zz.bands,
+            band_spacing_m: p.band_spacing_m,
+            path,
+            path_length_m,
+            de: DeReport {
+                evaluations: 0,
+                best: row,
+                worst: row,
+                median: row,
+                mean: row,
+                population: 0,
+                generations: 0,
+                seed: p.de.seed,
+            },
+            flight_level,
+            coverage: plan::CoverageReport {
+                area_m2,
+                covered_fraction,
+                zigzag_outside_m: 0.0,
+            },
+            corridor_columns: 0,
+            fm2_cells: local_cells,
+            grid: plan::grid_report(map),
+            area: problem.area.vertices().to_vec(),
+            origin: map.origin().copied(),
+            timings_ms: Timings {
+                validate,
+                de: old_ms,
+                fm2: fm2_ms,
+                velocity: ft.velocity,
+                flight_level: ft.flight_level,
+                arrival: ft.arrival,
+                descent: ft.descent,
+                metrics,
+                total: ms(t0),
+            },
+        },
+        changes,
+    })
+}
+
+/// The obstacle nearest to where the corridor was cut, as a 422 naming its index.
+fn blocking_obstacle(req: &ReplanRequest, used: &[usize], at: [f64; 2]) -> PlanError {
+    let nearest = used
+        .iter()
+        .map(|&n| {
+            let ring: Vec<[f64; 3]> = req.obstacles[n]
+                .polygon
+                .iter()
+                .map(|v| [v[0], v[1], 0.0])
+                .collect();
+            let mut closed = ring.clone();
+            closed.extend(ring.first().copied());
+            (n, distance_to_polyline([at[0], at[1], 0.0], &closed))
+        })
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(n, _)| n);
+    match nearest {
+        Some(n) => PlanError::Infeasible {
+            pointer: format!("/obstacles/{n}"),
+            message: format!(
+                "obstacle {n} closes the corridor near ({:.1}, {:.1}) m: no free way along the zigzag passes it",
+                at[0], at[1]
+            ),
+        },
+        None => PlanError::Infeasible {
+            pointer: "/position".into(),
+            message: format!("the corridor is cut near ({:.1}, {:.1}) m", at[0], at[1]),
+        },
+    }
+}
+
+/// The polygon grown by `by` metres (its exterior rings).
+fn inflate(ring: &[[f64; 2]], by: f64) -> Vec<Vec<[f64; 2]>> {
+    if by <= 0.0 {
+        return vec![ring.to_vec()];
+    }
+    let poly = Polygon::new(
+        LineString::from(ring.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>()),
+        vec![],
+    );
+    let grown: Vec<Vec<[f64; 2]>> = poly
+        .buffer(by)
+        .0
+        .iter()
+        .map(|p| p.exterior().0.iter().map(|c| [c.x, c.y]).collect())
+        .filter(|r: &Vec<[f64; 2]>| r.len() >= 3)
+        .collect();
+    if grown.is_empty() {
+        vec![ring.to_vec()]
+    } else {
+        grown
+    }
+}
+
+fn dist3(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt()
+}
+
+fn distance_to_polyline(p: [f64; 3], line: &[[f64; 3]]) -> f64 {
+    if line.len() == 1 {
+        return dist3(p, line[0]);
+    }
+    line.windows(2)
+        .map(|w| {
+            let (a, b) = (w[0], w[1]);
+            let d = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+            let len2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            let t = if len2 > 0.0 {
+                (((p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1] + (p[2] - a[2]) * d[2]) / len2)
+                    .clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            dist3(p, [a[0] + t * d[0], a[1] + t * d[1], a[2] + t * d[2]])
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The old path's point nearest to the UAV among those not behind it along the zigzag.
+fn nearest_index(path: &[[f64; 3]], p: [f64; 3], params: &[f64], progress: f64) -> usize {
+    path.iter()
+        .zip(params)
+        .enumerate()
+        .filter(|(_, (_, s))| **s >= progress - 1.0)
+        .min_by(|a, b| dist3(*a.1 .0, p).total_cmp(&dist3(*b.1 .0, p)))
+        .map_or(0, |(n, _)| n)
+}
+
+/// Arc length along a polyline.
+struct Along<'a> {
+    line: &'a [[f64; 2]],
+    cumulative: Vec<f64>,
+    total: f64,
+}
+
+impl<'a> Along<'a> {
+    fn new(line: &'a [[f64; 2]]) -> Self {
+        let mut cumulative = Vec::with_capacity(line.len());
+        let mut s = 0.0;
+        for (n, q) in line.iter().enumerate() {
+            if n > 0 {
+                s += (q[0] - line[n - 1][0]).hypot(q[1] - line[n - 1][1]);
+            }
+            cumulative.push(s);
+        }
+        Self {
+            line,
+            cumulative,
+            total: s,
+        }
+    }
+
+    /// (arc length, distance) of the point of the polyline nearest to `p`.
+    fn project(&self, p: [f64; 2]) -> (f64, f64) {
+        let mut best = (0.0, f64::INFINITY);
+        for (n, w) in self.line.windows(2).enumerate() {
+            let (a, b) = (w[0], w[1]);
+            let d = [b[0] - a[0], b[1] - a[1]];
+            let len2 = d[0] * d[0] + d[1] * d[1];
+            let t = if len2 > 0.0 {
+                (((p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1]) / len2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let dist = (a[0] + t * d[0] - p[0]).hypot(a[1] + t * d[1] - p[1]);
+            if dist < best.1 {
+                best = (self.cumulative[n] + t * len2.sqrt(), dist);
+            }
+        }
+        best
+    }
+
+    fn point_at(&self, s: f64) -> [f64; 2] {
+        let n = self
+            .cumulative
+            .partition_point(|v| *v <= s)
+            .clamp(1, self.line.len().max(2) - 1);
+        let (a, b) = (self.line[n - 1], self.line[n.min(self.line.len() - 1)]);
+        let len = self.cumulative[n.min(self.line.len() - 1)] - self.cumulative[n - 1];
+        let t = if len > 0.0 {
+            ((s - self.cumulative[n - 1]) / len).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
+    }
+
+    /// The polyline between arc lengths `from` and `to`, optionally preceded by `lead`.
+    fn sub_line(&self, from: f64, to: f64, lead: Option<[f64; 2]>) -> Vec<[f64; 2]> {
+        let mut out: Vec<[f64; 2]> = lead.into_iter().collect();
+        out.push(self.point_at(from));
+        for (q, s) in self.line.iter().zip(&self.cumulative) {
+            if *s > from && *s < to {
+                out.push(*q);
+            }
+        }
+        out.push(self.point_at(to));
+        out
+    }
+}
