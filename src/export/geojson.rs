@@ -13,6 +13,9 @@ pub enum ExportError {
     /// Geographic formats need the map's georeference.
     #[error("this format needs map.origin (the WGS84 position of the map's south-west corner) in the request")]
     NoOrigin,
+    /// Mission files need at least one waypoint.
+    #[error("the plan has no path to turn into waypoints")]
+    NoPath,
 }
 
 /// A plan as a FeatureCollection: the area (Polygon), the zigzag (LineString) and

@@ -2,4 +2,5 @@
 
 mod cli;
 mod de_sweep;
+mod exports;
 mod planner;

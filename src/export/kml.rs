@@ -1,0 +1,180 @@
+//! KML 2.2 (OGC 07-147r2) for a look in Google Earth: the area (Polygon on the
+//! ground), the zigzag (LineString clamped to the ground) and the FM² path
+//! (LineString, `altitudeMode` absolute: heights above mean sea level, the map's
+//! datum taken as MSL, see [`super::mission`]), each with a name and a style.
+//!
+//! Written by hand: the document is small and fixed, and every text goes through
+//! [`escape`].
+
+use std::fmt::Write;
+
+use super::ExportError;
+use crate::plan::PlanResult;
+use crate::terrain::GeoOrigin;
+
+/// The KML document of `result`. Fails with [`ExportError::NoOrigin`] without a
+/// georeference.
+pub fn kml(result: &PlanResult) -> Result<String, ExportError> {
+    let origin = result.origin.as_ref().ok_or(ExportError::NoOrigin)?;
+    let mut ring = result.area.clone();
+    if let Some(&first) = ring.first() {
+        ring.push(first);
+    }
+    let flat = |pts: &[[f64; 2]]| {
+        coordinates(
+            origin,
+            pts.iter().map(|p| [p[0], p[1], 0.0]),
+            /* with_altitude */ false,
+        )
+    };
+    let summary = format!(
+        "α = {:.2}°, Ct(α) = {:.1} m, band spacing {:.1} m, path {:.1} m, flight level {:.1} m \
+         (mean |error| {:.2} m, max {:.2} m), coverage {:.1} %",
+        result.alpha_deg,
+        result.cost_m,
+        result.band_spacing_m,
+        result.path_length_m,
+        result.flight_level.target_m,
+        result.flight_level.mean_abs_error_m,
+        result.flight_level.max_abs_error_m,
+        100.0 * result.coverage.covered_fraction,
+    );
+
+    let mut out = String::new();
+    out.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    out.push_str("<kml xmlns=\"http://www.opengis.net/kml/2.2\">\n<Document>\n");
+    tag(&mut out, 1, "name", "fm2cover coverage mission");
+    tag(&mut out, 1, "description", &summary);
+    style(&mut out, "area", "ff00a5ff", 2.0, Some("4000a5ff"));
+    style(&mut out, "zigzag", "ffffffff", 1.5, None);
+    style(&mut out, "path", "ff0000ff", 3.0, None);
+
+    placemark_open(&mut out, "Area", "area", "The area to cover.");
+    out.push_str("    <Polygon>\n      <tessellate>1</tessellate>\n");
+    out.push_str("      <altitudeMode>clampToGround</altitudeMode>\n");
+    out.push_str("      <outerBoundaryIs><LinearRing><coordinates>");
+    out.push_str(&flat(&ring));
+    out.push_str("</coordinates></LinearRing></outerBoundaryIs>\n    </Polygon>\n");
+    out.push_str("  </Placemark>\n");
+
+    placemark_open(
+        &mut out,
+        "Zigzag",
+        "zigzag",
+        &format!(
+            "The zigzag at α = {:.2}°: {:.1} m of bands and arcs.",
+            result.alpha_deg, result.cost_m
+        ),
+    );
+    line_string(&mut out, "clampToGround", true, &flat(&result.zigzag));
+    out.push_str("  </Placemark>\n");
+
+    placemark_open(
+        &mut out,
+        "FM² path",
+        "path",
+        &format!(
+            "The 3D path, {:.1} m long, {:.1} m above the ground; altitudes above mean sea level.",
+            result.path_length_m, result.flight_level.target_m
+        ),
+    );
+    line_string(
+        &mut out,
+        "absolute",
+        false,
+        &coordinates(origin, result.path.iter().copied(), true),
+    );
+    out.push_str("  </Placemark>\n</Document>\n</kml>\n");
+    Ok(out)
+}
+
+/// Escape text for XML content and attribute values.
+pub fn escape(text: &str) -> String {
+    let mut s = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '&' => s.push_str("&amp;"),
+            '<' => s.push_str("&lt;"),
+            '>' => s.push_str("&gt;"),
+            '"' => s.push_str("&quot;"),
+            '\'' => s.push_str("&apos;"),
+            c => s.push(c),
+        }
+    }
+    s
+}
+
+fn tag(out: &mut String, indent: usize, name: &str, text: &str) {
+    let _ = writeln!(
+        out,
+        "{:w$}<{name}>{}</{name}>",
+        "",
+        escape(text),
+        w = 2 * indent
+    );
+}
+
+/// A shared style: ABGR colours as KML wants them (`aabbggrr`).
+fn style(out: &mut String, id: &str, line_abgr: &str, width: f64, fill_abgr: Option<&str>) {
+    let _ = writeln!(out, "  <Style id=\"{}\">", escape(id));
+    let _ = writeln!(
+        out,
+        "    <LineStyle><color>{line_abgr}</color><width>{width}</width></LineStyle>"
+    );
+    if let Some(fill) = fill_abgr {
+        let _ = writeln!(out, "    <PolyStyle><color>{fill}</color></PolyStyle>");
+    }
+    out.push_str("  </Style>\n");
+}
+
+fn placemark_open(out: &mut String, name: &str, style: &str, description: &str) {
+    out.push_str("  <Placemark>\n");
+    tag(out, 2, "name", name);
+    tag(out, 2, "description", description);
+    tag(out, 2, "styleUrl", &format!("#{style}"));
+}
+
+fn line_string(out: &mut String, altitude_mode: &str, tessellate: bool, coordinates: &str) {
+    out.push_str("    <LineString>\n");
+    if tessellate {
+        out.push_str("      <tessellate>1</tessellate>\n");
+    }
+    tag(out, 3, "altitudeMode", altitude_mode);
+    let _ = writeln!(out, "      <coordinates>{coordinates}</coordinates>");
+    out.push_str("    </LineString>\n");
+}
+
+/// `lon,lat[,alt]` tuples separated by spaces (8 decimals of a degree: ~1 mm).
+fn coordinates(
+    origin: &GeoOrigin,
+    points: impl Iterator<Item = [f64; 3]>,
+    with_altitude: bool,
+) -> String {
+    let mut s = String::new();
+    for (k, p) in points.enumerate() {
+        let [lon, lat] = origin.to_lon_lat(p[0], p[1]);
+        if k > 0 {
+            s.push(' ');
+        }
+        let _ = if with_altitude {
+            write!(s, "{lon:.8},{lat:.8},{:.3}", p[2])
+        } else {
+            write!(s, "{lon:.8},{lat:.8}")
+        };
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::escape;
+
+    #[test]
+    fn escape_replaces_the_five_xml_specials() {
+        assert_eq!(
+            escape(r#"a < b & "c" > 'd' α"#),
+            "a &lt; b &amp; &quot;c&quot; &gt; &apos;d&apos; α"
+        );
+        assert_eq!(escape("plain"), "plain");
+    }
+}

@@ -1,0 +1,58 @@
+//! The `QGC WPL 110` waypoint text that Mission Planner, QGroundControl and MAVProxy
+//! read: a header line, then one tab-separated line per item, home first.
+//!
+//! Columns: INDEX, CURRENT_WP, COORD_FRAME, COMMAND, PARAM1…PARAM4, LATITUDE,
+//! LONGITUDE, ALTITUDE, AUTOCONTINUE. Item 0 is home (current 1, frame 0, altitude
+//! AMSL, as Mission Planner writes it); the waypoints follow (command 16) in the
+//! chosen altitude frame.
+
+use std::fmt::Write;
+
+use super::mission::{geo_mission, GeoPoint, MissionOptions, MAV_CMD_NAV_WAYPOINT};
+use super::waypoints::Waypoints;
+use super::ExportError;
+use crate::plan::PlanResult;
+
+/// The first line of the format.
+pub const WPL_HEADER: &str = "QGC WPL 110";
+
+/// The WPL text of `result`'s waypoints, lines ending in `\n`.
+///
+/// Latitudes and longitudes carry 8 decimals (about a millimetre), altitudes and
+/// parameters 6. Fails with [`ExportError::NoOrigin`] without a georeference and
+/// [`ExportError::NoPath`] without waypoints.
+pub fn wpl(
+    result: &PlanResult,
+    waypoints: &Waypoints,
+    options: &MissionOptions,
+) -> Result<String, ExportError> {
+    let mission = geo_mission(result, waypoints, options.altitude_frame)?;
+    let mut out = String::new();
+    out.push_str(WPL_HEADER);
+    out.push('\n');
+    line(&mut out, 0, true, 0, [0.0; 4], &mission.home);
+    let frame = options.altitude_frame.mav_frame();
+    // Yaw (param 4) 0, as Mission Planner writes it: ArduPilot ignores the yaw of
+    // NAV_WAYPOINT. PX4 would read it as north; the .plan carries null (unchanged).
+    let params = [options.hold_s, options.acceptance_radius_m, 0.0, 0.0];
+    for (k, w) in mission.waypoints.iter().enumerate() {
+        line(&mut out, k + 1, false, frame, params, w);
+    }
+    Ok(out)
+}
+
+fn line(out: &mut String, index: usize, current: bool, frame: u8, p: [f64; 4], at: &GeoPoint) {
+    // Writing to a String cannot fail.
+    let _ = writeln!(
+        out,
+        "{index}\t{}\t{frame}\t{MAV_CMD_NAV_WAYPOINT}\t{:.6}\t{:.6}\t{:.6}\t{:.6}\t{:.8}\t{:.8}\t{:.6}\t1",
+        u8::from(current),
+        p[0],
+        p[1],
+        p[2],
+        p[3],
+        at.lat,
+        at.lon,
+        at.alt,
+    );
+}
