@@ -5,12 +5,15 @@
 //! and Fast Marching Square Methods"). The core (`terrain` … `plan`) knows nothing of
 //! HTTP; `api` and `jobs` serve it.
 
+pub mod api;
+pub mod config;
 pub mod control;
 pub mod coverage;
 pub mod examples;
 pub mod export;
 pub mod fm2;
 pub mod fmm;
+pub mod jobs;
 pub mod optimize;
 pub mod plan;
 pub mod request;

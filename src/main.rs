@@ -5,21 +5,33 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
+use fm2cover::config::{Config, LogFormat};
 use fm2cover::control::Control;
 use fm2cover::request::{from_json, Limits, PlanRequest};
 use fm2cover::{examples, plan};
 
 /// UAV coverage missions: zigzag band angle by Differential Evolution, a smooth
 /// terrain-following 3D path by Fast Marching Square.
+///
+/// With no command, `fm2cover` serves the HTTP API (as `fm2cover serve`).
 #[derive(Parser)]
-#[command(name = "fm2cover", version, about)]
+#[command(
+    name = "fm2cover",
+    version,
+    about,
+    args_conflicts_with_subcommands = true
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
+    #[command(flatten)]
+    serve: Config,
 }
 
 #[derive(Subcommand)]
 enum Command {
+    /// Serve the HTTP API (the default).
+    Serve(Config),
     /// Plan one mission offline, on the same code path as the service.
     Plan {
         /// The request body (JSON); `-` reads standard input.
@@ -37,6 +49,8 @@ enum Command {
         /// The example's name.
         name: String,
     },
+    /// Print the OpenAPI document (as committed at openapi/openapi.json).
+    Openapi,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -46,15 +60,16 @@ enum Format {
 }
 
 fn main() -> ExitCode {
-    tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
-        )
-        .init();
     let cli = Cli::parse();
+    let log_format = match &cli.command {
+        Some(Command::Serve(c)) => c.log_format,
+        None => cli.serve.log_format,
+        Some(_) => LogFormat::Text,
+    };
+    init_logging(log_format);
     match cli.command {
+        Some(Command::Serve(config)) => serve(config),
+        None => serve(cli.serve),
         Some(Command::Plan {
             request,
             format,
@@ -76,11 +91,52 @@ fn main() -> ExitCode {
                 ExitCode::from(2)
             }
         },
-        None => {
-            eprintln!(
-                "error: the service is not built yet; use `fm2cover plan` or `fm2cover example`"
-            );
-            ExitCode::from(2)
+        Some(Command::Openapi) => {
+            print!("{}", fm2cover::api::openapi::openapi_json());
+            ExitCode::SUCCESS
+        }
+    }
+}
+
+fn init_logging(format: LogFormat) {
+    let filter =
+        tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into());
+    let builder = tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(filter);
+    match format {
+        LogFormat::Text => builder
+            .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+            .init(),
+        LogFormat::Json => builder.json().init(),
+    }
+}
+
+fn serve(config: Config) -> ExitCode {
+    let runtime = match tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+    {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: cannot start the runtime: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    let outcome = runtime.block_on(async {
+        let service = fm2cover::api::Service::bind(&config).await?;
+        service.run(fm2cover::api::shutdown_signal()).await?;
+        anyhow::Ok(())
+    });
+    match outcome {
+        Ok(()) => {
+            tracing::info!("stopped");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            tracing::error!(error = format!("{e:#}"), "the service failed");
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
         }
     }
 }

@@ -1,0 +1,334 @@
+//! One error type for every handler, answered as an RFC 9457 problem document
+//! (`application/problem+json`). Internal errors are logged and hidden.
+
+use std::time::Duration;
+
+use axum::http::{header, HeaderValue, StatusCode};
+use axum::response::{IntoResponse, Response};
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use crate::jobs::{Failure, JobStatus, Rejected};
+use crate::plan::PlanError;
+use crate::request::{FieldError, InvalidRequest};
+
+/// The media type of problem documents.
+pub const PROBLEM_JSON: &str = "application/problem+json";
+
+/// An RFC 9457 problem document.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Problem {
+    /// A URI naming the kind of problem, e.g. `urn:fm2cover:problem:invalid-request`.
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// A short summary of the kind of problem.
+    pub title: String,
+    /// The HTTP status code.
+    pub status: u16,
+    /// What went wrong in this occurrence.
+    pub detail: String,
+    /// For invalid values: each field with a JSON Pointer (RFC 6901) into the request.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub errors: Vec<FieldError>,
+}
+
+/// Why a request failed.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ApiError {
+    /// The body is not JSON.
+    MalformedJson(String),
+    /// The body is not declared as JSON.
+    UnsupportedMediaType(Option<String>),
+    /// The body exceeds the configured limit.
+    PayloadTooLarge {
+        /// The limit in bytes.
+        limit: usize,
+    },
+    /// Values of the request are unusable (each with its pointer).
+    Invalid(Vec<FieldError>),
+    /// The request is valid but has no path.
+    Infeasible(FieldError),
+    /// The result has no georeference for a geographic format.
+    NeedsOrigin(String),
+    /// A query parameter has an unusable value.
+    BadParameter {
+        /// The parameter.
+        name: &'static str,
+        /// What is wrong.
+        detail: String,
+    },
+    /// No such resource.
+    NotFound(String),
+    /// No job with that id (or it expired).
+    JobNotFound(String),
+    /// The job has no result (yet).
+    NotReady(JobStatus),
+    /// No worker free and the queue is full.
+    QueueFull {
+        /// Jobs that may wait.
+        capacity: usize,
+    },
+    /// The service is shutting down.
+    ShuttingDown,
+    /// The plan ran past the per-job time limit.
+    TimeLimit(Duration),
+    /// No or a wrong bearer token.
+    Unauthorized {
+        /// A token was sent but is wrong.
+        wrong: bool,
+    },
+    /// The path exists, the method does not.
+    MethodNotAllowed,
+    /// A bug: logged with its details, answered without them.
+    Internal(String),
+}
+
+impl From<Rejected> for ApiError {
+    fn from(r: Rejected) -> Self {
+        match r {
+            Rejected::QueueFull { capacity } => Self::QueueFull { capacity },
+            Rejected::ShuttingDown => Self::ShuttingDown,
+        }
+    }
+}
+
+impl From<PlanError> for ApiError {
+    fn from(e: PlanError) -> Self {
+        match e {
+            PlanError::Invalid(InvalidRequest(errors)) => Self::Invalid(errors),
+            PlanError::Infeasible { pointer, message } => {
+                Self::Infeasible(FieldError::new(pointer, message))
+            }
+            // Only shutdown cancels a run that a client waits for.
+            PlanError::Cancelled => Self::ShuttingDown,
+        }
+    }
+}
+
+impl From<Failure> for ApiError {
+    fn from(f: Failure) -> Self {
+        match f {
+            Failure::Plan(e) => e.into(),
+            Failure::TimeLimit(limit) => Self::TimeLimit(limit),
+            Failure::Panicked => Self::Internal("the planner panicked".into()),
+        }
+    }
+}
+
+/// Seconds a client should wait before retrying after a 429.
+const RETRY_AFTER_FULL_S: u64 = 1;
+/// … after a 503 while shutting down (by then another replica should take it).
+const RETRY_AFTER_SHUTDOWN_S: u64 = 5;
+
+impl ApiError {
+    /// The HTTP status.
+    pub fn status(&self) -> StatusCode {
+        match self {
+            Self::MalformedJson(_) | Self::BadParameter { .. } => StatusCode::BAD_REQUEST,
+            Self::UnsupportedMediaType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            Self::PayloadTooLarge { .. } => StatusCode::PAYLOAD_TOO_LARGE,
+            Self::Invalid(_) | Self::Infeasible(_) | Self::NeedsOrigin(_) | Self::TimeLimit(_) => {
+                StatusCode::UNPROCESSABLE_ENTITY
+            }
+            Self::NotFound(_) | Self::JobNotFound(_) => StatusCode::NOT_FOUND,
+            Self::NotReady(_) => StatusCode::CONFLICT,
+            Self::QueueFull { .. } => StatusCode::TOO_MANY_REQUESTS,
+            Self::ShuttingDown => StatusCode::SERVICE_UNAVAILABLE,
+            Self::Unauthorized { .. } => StatusCode::UNAUTHORIZED,
+            Self::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
+            Self::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
+        }
+    }
+
+    /// The problem document (what the client sees).
+    pub fn problem(&self) -> Problem {
+        let (slug, title, detail, errors): (&str, &str, String, Vec<FieldError>) = match self {
+            Self::MalformedJson(m) => (
+                "malformed-json",
+                "Malformed JSON",
+                format!("the body is not valid JSON: {m}"),
+                vec![],
+            ),
+            Self::UnsupportedMediaType(got) => (
+                "unsupported-media-type",
+                "Unsupported media type",
+                match got {
+                    Some(t) => format!("the body must be application/json, not {t}"),
+                    None => "the body must be application/json (set Content-Type)".into(),
+                },
+                vec![],
+            ),
+            Self::PayloadTooLarge { limit } => (
+                "payload-too-large",
+                "Payload too large",
+                format!("the body exceeds the limit of {limit} bytes"),
+                vec![],
+            ),
+            Self::Invalid(errors) => (
+                "invalid-request",
+                "Invalid request",
+                match errors.as_slice() {
+                    [one] => one.to_string(),
+                    many => format!("{} fields are invalid", many.len()),
+                },
+                errors.clone(),
+            ),
+            Self::Infeasible(e) => (
+                "infeasible",
+                "No path for this request",
+                e.message.clone(),
+                vec![e.clone()],
+            ),
+            Self::NeedsOrigin(m) => (
+                "needs-origin",
+                "The result has no georeference",
+                m.clone(),
+                vec![FieldError::new("/map/origin", m.clone())],
+            ),
+            Self::BadParameter { name, detail } => (
+                "invalid-parameter",
+                "Invalid query parameter",
+                format!("{name}: {detail}"),
+                vec![],
+            ),
+            Self::NotFound(what) => ("not-found", "Not found", what.clone(), vec![]),
+            Self::JobNotFound(id) => (
+                "job-not-found",
+                "No such job",
+                format!("no job {id}: it never existed or has expired"),
+                vec![],
+            ),
+            Self::NotReady(status) => (
+                "not-ready",
+                "The job has no result",
+                match status {
+                    JobStatus::Queued | JobStatus::Running => format!(
+                        "the job is {}: poll its status and fetch the result once it has succeeded",
+                        status.as_str()
+                    ),
+                    _ => format!(
+                        "the job is {} and has no result; its status shows why",
+                        status.as_str()
+                    ),
+                },
+                vec![],
+            ),
+            Self::QueueFull { capacity } => (
+                "queue-full",
+                "Too many plans",
+                format!(
+                    "every worker is busy and {capacity} plans are waiting: retry after the Retry-After seconds"
+                ),
+                vec![],
+            ),
+            Self::ShuttingDown => (
+                "shutting-down",
+                "Shutting down",
+                "the service is shutting down and takes no new plans: retry on another replica".into(),
+                vec![],
+            ),
+            Self::TimeLimit(limit) => (
+                "time-limit",
+                "The plan took too long",
+                format!(
+                    "planning was stopped after the per-job time limit of {:.0} s: use a smaller map, fewer DE evaluations or a coarser grid",
+                    limit.as_secs_f64()
+                ),
+                vec![],
+            ),
+            Self::Unauthorized { wrong } => (
+                "unauthorized",
+                "Unauthorized",
+                if *wrong {
+                    "the bearer token is wrong".into()
+                } else {
+                    "this route needs `Authorization: Bearer <token>`".into()
+                },
+                vec![],
+            ),
+            Self::MethodNotAllowed => (
+                "method-not-allowed",
+                "Method not allowed",
+                "this path does not take that method".into(),
+                vec![],
+            ),
+            Self::Internal(_) => (
+                "internal",
+                "Internal error",
+                "the service failed; the incident is logged with the request id".into(),
+                vec![],
+            ),
+        };
+        Problem {
+            kind: format!("urn:fm2cover:problem:{slug}"),
+            title: title.into(),
+            status: self.status().as_u16(),
+            detail,
+            errors,
+        }
+    }
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        if let Self::Internal(what) = &self {
+            tracing::error!(error = %what, "internal error");
+        }
+        let status = self.status();
+        let body = serde_json::to_vec(&self.problem()).unwrap_or_default();
+        let mut response = (
+            status,
+            [(header::CONTENT_TYPE, HeaderValue::from_static(PROBLEM_JSON))],
+            body,
+        )
+            .into_response();
+        let headers = response.headers_mut();
+        match self {
+            Self::QueueFull { .. } => {
+                headers.insert(header::RETRY_AFTER, RETRY_AFTER_FULL_S.into());
+            }
+            Self::ShuttingDown => {
+                headers.insert(header::RETRY_AFTER, RETRY_AFTER_SHUTDOWN_S.into());
+            }
+            Self::Unauthorized { wrong } => {
+                let value = if wrong {
+                    r#"Bearer realm="fm2cover", error="invalid_token""#
+                } else {
+                    r#"Bearer realm="fm2cover""#
+                };
+                headers.insert(header::WWW_AUTHENTICATE, HeaderValue::from_static(value));
+            }
+            _ => {}
+        }
+        response
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn internal_errors_hide_their_details() {
+        let p = ApiError::Internal("secret stack trace".into()).problem();
+        assert_eq!(p.status, 500);
+        assert!(!p.detail.contains("secret"));
+    }
+
+    #[test]
+    fn plan_errors_map_to_422_with_pointers() {
+        let e: ApiError = PlanError::Infeasible {
+            pointer: "/params/flight_level_m".into(),
+            message: "start inside terrain".into(),
+        }
+        .into();
+        let p = e.problem();
+        assert_eq!(
+            (p.status, p.errors[0].pointer.as_str()),
+            (422, "/params/flight_level_m")
+        );
+        assert_eq!(p.kind, "urn:fm2cover:problem:infeasible");
+        let e: ApiError = Failure::TimeLimit(Duration::from_secs(3)).into();
+        assert_eq!(e.status(), StatusCode::UNPROCESSABLE_ENTITY);
+    }
+}

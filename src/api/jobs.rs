@@ -1,0 +1,212 @@
+//! `/v1/jobs`: queue a plan, follow it, fetch its result, cancel it.
+
+use axum::extract::State;
+use axum::http::{header, StatusCode};
+use axum::response::{IntoResponse, Response};
+use axum::Json;
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+use uuid::Uuid;
+
+use super::error::{ApiError, Problem};
+use super::extract::{ApiJson, JobId, ResultFormat};
+use super::format::render;
+use super::telemetry::record_timings;
+use super::AppState;
+use crate::jobs::{rfc3339, JobSnapshot, JobStatus, Progress};
+use crate::plan::{plan, PlanResult};
+use crate::request::PlanRequest;
+
+/// A queued job.
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+pub struct JobAccepted {
+    /// The job's id.
+    pub id: Uuid,
+    /// `queued`.
+    #[schema(value_type = JobStatus)]
+    pub status: String,
+}
+
+/// A job's state.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct JobView {
+    /// The job's id.
+    pub id: Uuid,
+    /// queued, running, succeeded, failed or cancelled.
+    pub status: JobStatus,
+    /// The stage reached and how far into it.
+    pub progress: Progress,
+    /// A cancel was asked for (a running job stops at its next checkpoint).
+    pub cancel_requested: bool,
+    /// Why the job failed: a problem document, as an immediate answer would have been.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<Problem>,
+    /// When the job was submitted (RFC 3339, UTC).
+    pub created_at: String,
+    /// When a worker took it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub started_at: Option<String>,
+    /// When it finished.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub finished_at: Option<String>,
+    /// Where the result is, once the job has succeeded.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub result: Option<String>,
+}
+
+impl From<JobSnapshot> for JobView {
+    fn from(s: JobSnapshot) -> Self {
+        Self {
+            id: s.id,
+            status: s.status,
+            progress: s.progress,
+            cancel_requested: s.cancel_requested,
+            error: s.failure.map(|f| ApiError::from(f).problem()),
+            created_at: rfc3339(s.created_at),
+            started_at: s.started_at.map(rfc3339),
+            finished_at: s.finished_at.map(rfc3339),
+            result: (s.status == JobStatus::Succeeded).then(|| format!("/v1/jobs/{}/result", s.id)),
+        }
+    }
+}
+
+/// The plan of a job, with its stage timings recorded.
+pub(super) fn planned(
+    request: PlanRequest,
+    limits: crate::request::Limits,
+) -> impl FnOnce(&crate::control::Control) -> Result<PlanResult, crate::plan::PlanError> + Send + 'static
+{
+    move |control| {
+        let result = plan(&request, &limits, control);
+        if let Ok(r) = &result {
+            record_timings("plan", &r.timings_ms);
+        }
+        result
+    }
+}
+
+/// Queue a plan.
+///
+/// The request is read at once (malformed JSON, wrong types and unknown fields are
+/// answered here); its values are checked by the job, whose status then carries
+/// any 422 problem.
+#[utoipa::path(
+    post, path = "/v1/jobs", tag = "jobs",
+    request_body(content = PlanRequest, content_type = "application/json"),
+    responses(
+        (status = 202, description = "Queued", body = JobAccepted,
+            headers(("Location" = String, description = "The job's status URL, /v1/jobs/{id}"))),
+        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body over the limit", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Body not application/json", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Wrong type, unknown field or non-finite number", body = Problem, content_type = "application/problem+json"),
+        (status = 429, description = "Queue full; see Retry-After", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u64, description = "Seconds to wait"))),
+        (status = 503, description = "Shutting down", body = Problem, content_type = "application/problem+json"),
+    ),
+    security((), ("bearer" = []))
+)]
+pub async fn submit_job(
+    State(app): State<AppState>,
+    ApiJson(request): ApiJson<PlanRequest>,
+) -> Result<Response, ApiError> {
+    let snapshot = app.jobs.submit(planned(request, app.limits))?;
+    let location = format!("/v1/jobs/{}", snapshot.id);
+    Ok((
+        StatusCode::ACCEPTED,
+        [(header::LOCATION, location)],
+        Json(JobAccepted {
+            id: snapshot.id,
+            status: snapshot.status.as_str().into(),
+        }),
+    )
+        .into_response())
+}
+
+/// A job's status, progress and error.
+#[utoipa::path(
+    get, path = "/v1/jobs/{id}", tag = "jobs",
+    params(("id" = Uuid, Path, description = "The job's id")),
+    responses(
+        (status = 200, description = "The job", body = JobView),
+        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No such job (or expired)", body = Problem, content_type = "application/problem+json"),
+    ),
+    security((), ("bearer" = []))
+)]
+pub async fn job_status(
+    State(app): State<AppState>,
+    JobId(id): JobId,
+) -> Result<Json<JobView>, ApiError> {
+    let s = app
+        .jobs
+        .get(id)
+        .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
+    Ok(Json(s.into()))
+}
+
+/// A succeeded job's result: JSON (default) or GeoJSON (`?format=geojson` or
+/// `Accept: application/geo+json`).
+#[utoipa::path(
+    get, path = "/v1/jobs/{id}/result", tag = "jobs",
+    params(
+        ("id" = Uuid, Path, description = "The job's id"),
+        ("format" = Option<String>, Query, description = "json (default) or geojson; overrides Accept"),
+    ),
+    responses(
+        (status = 200, description = "The result", content(
+            (PlanResult = "application/json"),
+            (Object = "application/geo+json"),
+        )),
+        (status = 400, description = "Unknown format", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No such job (or expired)", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "The job has no result (yet)", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "GeoJSON asked for a request without map.origin", body = Problem, content_type = "application/problem+json"),
+    ),
+    security((), ("bearer" = []))
+)]
+pub async fn job_result(
+    State(app): State<AppState>,
+    JobId(id): JobId,
+    format: ResultFormat,
+) -> Result<Response, ApiError> {
+    let s = app
+        .jobs
+        .get(id)
+        .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
+    match s.result {
+        Some(result) => render(result.as_ref(), format),
+        None => Err(ApiError::NotReady(s.status)),
+    }
+}
+
+/// Cancel a job: a queued job is cancelled at once (200), a running one stops at
+/// its next checkpoint (202); a finished job stays as it is (200).
+#[utoipa::path(
+    delete, path = "/v1/jobs/{id}", tag = "jobs",
+    params(("id" = Uuid, Path, description = "The job's id")),
+    responses(
+        (status = 200, description = "Cancelled, or already finished", body = JobView),
+        (status = 202, description = "Running: it stops at its next checkpoint", body = JobView),
+        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No such job (or expired)", body = Problem, content_type = "application/problem+json"),
+    ),
+    security((), ("bearer" = []))
+)]
+pub async fn cancel_job(
+    State(app): State<AppState>,
+    JobId(id): JobId,
+) -> Result<Response, ApiError> {
+    let s = app
+        .jobs
+        .cancel(id)
+        .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
+    let status = if s.status == JobStatus::Running {
+        StatusCode::ACCEPTED
+    } else {
+        StatusCode::OK
+    };
+    Ok((status, Json(JobView::from(s))).into_response())
+}

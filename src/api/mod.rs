@@ -1,0 +1,269 @@
+//! The HTTP service (DESIGN §2, §3): the axum router, its handlers, problem+json
+//! errors, the OpenAPI document, and serving with graceful shutdown.
+//!
+//! ```no_run
+//! # async fn run() -> anyhow::Result<()> {
+//! let service = fm2cover::api::Service::bind(&fm2cover::config::Config::default()).await?;
+//! println!("listening on {}", service.local_addr());
+//! service.run(fm2cover::api::shutdown_signal()).await?;
+//! # Ok(()) }
+//! ```
+
+pub mod auth;
+pub mod error;
+pub mod extract;
+pub mod format;
+pub mod jobs;
+pub mod meta;
+pub mod openapi;
+pub mod plans;
+pub mod telemetry;
+
+use std::future::Future;
+use std::net::SocketAddr;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+use anyhow::Context;
+use axum::extract::DefaultBodyLimit;
+use axum::http::{header, HeaderName, HeaderValue, Method, Request};
+use axum::response::{IntoResponse, Response};
+use axum::{middleware, Router};
+use tower::ServiceBuilder;
+use tower_http::catch_panic::CatchPanicLayer;
+use tower_http::cors::{AllowOrigin, CorsLayer};
+use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
+use tower_http::trace::{DefaultOnResponse, TraceLayer};
+use utoipa::OpenApi;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
+use utoipa_swagger_ui::SwaggerUi;
+
+use crate::config::Config;
+use crate::jobs::{JobSettings, Jobs};
+use crate::request::Limits;
+use error::ApiError;
+
+/// What every handler shares.
+#[derive(Clone)]
+pub struct AppState {
+    /// The job store and its pool.
+    pub jobs: Arc<Jobs>,
+    /// Request limits for the planner.
+    pub limits: Limits,
+    /// The bearer token, when one is required.
+    pub token: Option<Arc<str>>,
+    /// The body limit in bytes.
+    pub body_limit: usize,
+    /// Set when shutdown begins (readiness answers 503).
+    pub shutting_down: Arc<AtomicBool>,
+}
+
+/// The /v1 routes and their OpenAPI paths, from one `routes!` list per path.
+fn v1_routes() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new()
+        .routes(routes!(jobs::submit_job))
+        .routes(routes!(jobs::job_status, jobs::cancel_job))
+        .routes(routes!(jobs::job_result))
+        .routes(routes!(plans::post_plan))
+        .routes(routes!(plans::post_zigzag))
+        .routes(routes!(meta::example))
+}
+
+/// Health, readiness and metrics: never behind the token.
+fn open_routes() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new()
+        .routes(routes!(meta::healthz))
+        .routes(routes!(meta::readyz))
+        .routes(routes!(meta::metrics))
+}
+
+/// Every route, with the document's fixed parts.
+pub(crate) fn routes() -> OpenApiRouter<AppState> {
+    OpenApiRouter::with_openapi(openapi::ApiDoc::openapi())
+        .merge(v1_routes())
+        .merge(open_routes())
+}
+
+/// The whole application: routes, docs, and the middleware stack.
+pub fn app(config: &Config, state: AppState) -> anyhow::Result<Router> {
+    // The token guards /v1 only: health, readiness, metrics and docs stay open.
+    let v1 = v1_routes().route_layer(middleware::from_fn_with_state(
+        state.clone(),
+        auth::require_token,
+    ));
+    let (router, spec) = OpenApiRouter::with_openapi(openapi::ApiDoc::openapi())
+        .merge(v1)
+        .merge(open_routes())
+        .split_for_parts();
+    let router = router
+        .with_state(state)
+        .merge(SwaggerUi::new("/docs").url("/openapi.json", spec))
+        .fallback(|| async { ApiError::NotFound("no such route".into()) })
+        .method_not_allowed_fallback(|| async { ApiError::MethodNotAllowed })
+        .layer(middleware::from_fn(telemetry::track))
+        .layer(DefaultBodyLimit::max(config.body_limit));
+    let router = match cors(&config.cors_origins)? {
+        Some(cors) => router.layer(cors),
+        None => router,
+    };
+    let request_id = HeaderName::from_static("x-request-id");
+    Ok(router.layer(
+        ServiceBuilder::new()
+            .layer(SetRequestIdLayer::new(request_id.clone(), MakeRequestUuid))
+            .layer(
+                TraceLayer::new_for_http()
+                    .make_span_with(|req: &Request<_>| {
+                        let id = req
+                            .headers()
+                            .get("x-request-id")
+                            .and_then(|v| v.to_str().ok())
+                            .unwrap_or("");
+                        tracing::info_span!("request", method = %req.method(), uri = %req.uri(), request_id = %id)
+                    })
+                    .on_response(DefaultOnResponse::new().level(tracing::Level::INFO)),
+            )
+            .layer(PropagateRequestIdLayer::new(request_id))
+            .layer(CatchPanicLayer::custom(panic_response)),
+    ))
+}
+
+fn panic_response(panic: Box<dyn std::any::Any + Send + 'static>) -> Response {
+    let what = panic
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| panic.downcast_ref::<String>().cloned())
+        .unwrap_or_default();
+    ApiError::Internal(format!("a handler panicked: {what}")).into_response()
+}
+
+fn cors(origins: &[String]) -> anyhow::Result<Option<CorsLayer>> {
+    if origins.is_empty() {
+        return Ok(None);
+    }
+    let allow = if origins.iter().any(|o| o == "*") {
+        AllowOrigin::any()
+    } else {
+        let values = origins
+            .iter()
+            .map(|o| HeaderValue::from_str(o).with_context(|| format!("CORS origin {o:?}")))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        AllowOrigin::list(values)
+    };
+    Ok(Some(
+        CorsLayer::new()
+            .allow_origin(allow)
+            .allow_methods([Method::GET, Method::POST, Method::DELETE])
+            .allow_headers([header::CONTENT_TYPE, header::AUTHORIZATION, header::ACCEPT])
+            .expose_headers([
+                header::LOCATION,
+                header::RETRY_AFTER,
+                HeaderName::from_static("x-request-id"),
+            ]),
+    ))
+}
+
+/// A bound service, ready to run.
+pub struct Service {
+    listener: tokio::net::TcpListener,
+    router: Router,
+    state: AppState,
+    grace: Duration,
+}
+
+impl Service {
+    /// Bind the address and build the application; must run inside a tokio runtime.
+    pub async fn bind(config: &Config) -> anyhow::Result<Self> {
+        let jobs = Jobs::new(JobSettings {
+            workers: config.worker_count(),
+            queue_size: config.queue_size,
+            ttl: config.job_ttl,
+            max_finished: config.max_finished_jobs,
+            time_limit: config.job_time_limit,
+        })
+        .context("starting the planning pool")?;
+        telemetry::prometheus();
+        let state = AppState {
+            jobs,
+            limits: config.limits(),
+            token: config
+                .token
+                .as_deref()
+                .filter(|t| !t.is_empty())
+                .map(Arc::from),
+            body_limit: config.body_limit,
+            shutting_down: Arc::new(AtomicBool::new(false)),
+        };
+        let router = app(config, state.clone())?;
+        let listener = tokio::net::TcpListener::bind(config.addr)
+            .await
+            .with_context(|| format!("binding {}", config.addr))?;
+        Ok(Self {
+            listener,
+            router,
+            state,
+            grace: config.shutdown_grace,
+        })
+    }
+
+    /// The address actually bound (port 0 becomes a free port).
+    pub fn local_addr(&self) -> SocketAddr {
+        self.listener
+            .local_addr()
+            .unwrap_or_else(|_| SocketAddr::from(([0, 0, 0, 0], 0)))
+    }
+
+    /// Serve until `shutdown` completes; then answer 503 on `/readyz` and refuse new
+    /// plans while the queued and running ones finish (at most the grace period,
+    /// then they are cancelled), and stop once open requests are answered.
+    pub async fn run(
+        self,
+        shutdown: impl Future<Output = ()> + Send + 'static,
+    ) -> std::io::Result<()> {
+        let Self {
+            listener,
+            router,
+            state,
+            grace,
+        } = self;
+        tracing::info!(addr = %listener.local_addr()?, workers = state.jobs.pool().workers(), "serving");
+        let drain = async move {
+            shutdown.await;
+            state.shutting_down.store(true, Ordering::SeqCst);
+            tracing::info!(
+                grace_s = grace.as_secs_f64(),
+                "shutting down: finishing the plans in progress"
+            );
+            let finished = state.jobs.shutdown(grace).await;
+            tracing::info!(finished, "plans drained; closing connections");
+        };
+        axum::serve(listener, router)
+            .with_graceful_shutdown(drain)
+            .await
+    }
+}
+
+/// Completes on Ctrl-C or SIGTERM.
+pub async fn shutdown_signal() {
+    let ctrl_c = async {
+        if tokio::signal::ctrl_c().await.is_err() {
+            std::future::pending::<()>().await;
+        }
+    };
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {}
+        _ = term => {}
+    }
+}

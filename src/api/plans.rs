@@ -1,0 +1,94 @@
+//! `/v1/plan` and `/v1/zigzag`: planned on the same bounded pool, answered when done.
+
+use axum::extract::State;
+use axum::response::Response;
+
+use super::error::{ApiError, Problem};
+use super::extract::{ApiJson, ResultFormat};
+use super::format::render;
+use super::jobs::planned;
+use super::telemetry::record_timings;
+use super::AppState;
+use crate::jobs::RunError;
+use crate::plan::{plan_zigzag, PlanResult, ZigzagResult};
+use crate::request::PlanRequest;
+
+impl From<RunError> for ApiError {
+    fn from(e: RunError) -> Self {
+        match e {
+            RunError::Rejected(r) => r.into(),
+            RunError::Failed(f) => f.into(),
+            RunError::Cancelled => Self::ShuttingDown,
+        }
+    }
+}
+
+/// Plan and answer when done (for curl and small maps; large maps: `/v1/jobs`).
+#[utoipa::path(
+    post, path = "/v1/plan", tag = "plans",
+    request_body(content = PlanRequest, content_type = "application/json"),
+    params(("format" = Option<String>, Query, description = "json (default) or geojson; overrides Accept")),
+    responses(
+        (status = 200, description = "The plan", content(
+            (PlanResult = "application/json"),
+            (Object = "application/geo+json"),
+        )),
+        (status = 400, description = "Malformed JSON or unknown format", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body over the limit", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Body not application/json", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid values (with pointers), no feasible path, or over the time limit", body = Problem, content_type = "application/problem+json"),
+        (status = 429, description = "Queue full; see Retry-After", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u64, description = "Seconds to wait"))),
+        (status = 503, description = "Shutting down", body = Problem, content_type = "application/problem+json"),
+    ),
+    security((), ("bearer" = []))
+)]
+pub async fn post_plan(
+    State(app): State<AppState>,
+    format: ResultFormat,
+    ApiJson(request): ApiJson<PlanRequest>,
+) -> Result<Response, ApiError> {
+    let result: PlanResult = app.jobs.run(planned(request, app.limits)).await?;
+    render(&result, format)
+}
+
+/// Differential Evolution and the zigzag only (no FM²): α, cost, zigzag, statistics.
+#[utoipa::path(
+    post, path = "/v1/zigzag", tag = "plans",
+    request_body(content = PlanRequest, content_type = "application/json"),
+    params(("format" = Option<String>, Query, description = "json (default) or geojson; overrides Accept")),
+    responses(
+        (status = 200, description = "The zigzag", content(
+            (ZigzagResult = "application/json"),
+            (Object = "application/geo+json"),
+        )),
+        (status = 400, description = "Malformed JSON or unknown format", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body over the limit", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Body not application/json", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid values (with pointers)", body = Problem, content_type = "application/problem+json"),
+        (status = 429, description = "Queue full; see Retry-After", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u64, description = "Seconds to wait"))),
+        (status = 503, description = "Shutting down", body = Problem, content_type = "application/problem+json"),
+    ),
+    security((), ("bearer" = []))
+)]
+pub async fn post_zigzag(
+    State(app): State<AppState>,
+    format: ResultFormat,
+    ApiJson(request): ApiJson<PlanRequest>,
+) -> Result<Response, ApiError> {
+    let limits = app.limits;
+    let result: ZigzagResult = app
+        .jobs
+        .run(move |control| {
+            let r = plan_zigzag(&request, &limits, control);
+            if let Ok(r) = &r {
+                record_timings("zigzag", &r.timings_ms);
+            }
+            r
+        })
+        .await?;
+    render(&result, format)
+}

@@ -1,0 +1,188 @@
+//! Settings of the service, from flags and environment variables (DESIGN §3).
+//!
+//! Every flag has an environment variable `FM2COVER_…`; a flag given on the command
+//! line wins over the variable. [`Config::default`] equals what an empty command line
+//! and environment give.
+
+use std::net::SocketAddr;
+use std::time::Duration;
+
+use clap::{Args, ValueEnum};
+
+/// Default number of jobs that may wait for a worker.
+pub const DEFAULT_QUEUE_SIZE: usize = 64;
+/// Default request body limit: 64 MiB (a 1000 × 1000 grid as JSON text fits).
+pub const DEFAULT_BODY_LIMIT: usize = 64 * 1024 * 1024;
+/// Default limit on grid cells (width × height × layers).
+pub const DEFAULT_MAX_CELLS: u64 = 20_000_000;
+/// Default number of finished jobs kept in memory.
+pub const DEFAULT_MAX_FINISHED_JOBS: usize = 256;
+
+/// How log lines are written to standard error.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LogFormat {
+    /// Human-readable lines.
+    Text,
+    /// One JSON object per line (for log collectors).
+    Json,
+}
+
+/// The service's settings.
+#[derive(Debug, Clone, PartialEq, Args)]
+pub struct Config {
+    /// Address to listen on.
+    #[arg(long, env = "FM2COVER_ADDR", default_value = "127.0.0.1:8080")]
+    pub addr: SocketAddr,
+    /// Planning worker threads (default: one per core).
+    #[arg(long, env = "FM2COVER_WORKERS", value_parser = clap::value_parser!(u16).range(1..))]
+    pub workers: Option<u16>,
+    /// Jobs that may wait for a worker; beyond that, 429 with Retry-After.
+    #[arg(long, env = "FM2COVER_QUEUE_SIZE", default_value_t = DEFAULT_QUEUE_SIZE)]
+    pub queue_size: usize,
+    /// Largest request body in bytes.
+    #[arg(long, env = "FM2COVER_BODY_LIMIT", default_value_t = DEFAULT_BODY_LIMIT)]
+    pub body_limit: usize,
+    /// Largest grid in cells (width × height × layers).
+    #[arg(long, env = "FM2COVER_MAX_CELLS", default_value_t = DEFAULT_MAX_CELLS)]
+    pub max_cells: u64,
+    /// How long a finished job is kept (e.g. `900`, `30s`, `15m`, `2h`).
+    #[arg(long, env = "FM2COVER_JOB_TTL", default_value = "15m", value_parser = parse_duration)]
+    pub job_ttl: Duration,
+    /// Most finished jobs kept; the oldest are dropped first.
+    #[arg(long, env = "FM2COVER_MAX_FINISHED_JOBS", default_value_t = DEFAULT_MAX_FINISHED_JOBS)]
+    pub max_finished_jobs: usize,
+    /// Bearer token required on every /v1 route (unset: no authentication).
+    #[arg(long, env = "FM2COVER_TOKEN", hide_env_values = true)]
+    pub token: Option<String>,
+    /// Origins allowed by CORS, comma-separated (`*` for any; unset: no CORS headers).
+    #[arg(long, env = "FM2COVER_CORS_ORIGINS", value_delimiter = ',')]
+    pub cors_origins: Vec<String>,
+    /// Log format.
+    #[arg(long, env = "FM2COVER_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
+    pub log_format: LogFormat,
+    /// On SIGTERM or Ctrl-C, how long running jobs may take to finish before they are cancelled.
+    #[arg(long, env = "FM2COVER_SHUTDOWN_GRACE", default_value = "30s", value_parser = parse_duration)]
+    pub shutdown_grace: Duration,
+    /// Longest run of one plan; past it the plan is cancelled and fails.
+    #[arg(long, env = "FM2COVER_JOB_TIME_LIMIT", default_value = "10m", value_parser = parse_duration)]
+    pub job_time_limit: Duration,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Self {
+            addr: SocketAddr::from(([127, 0, 0, 1], 8080)),
+            workers: None,
+            queue_size: DEFAULT_QUEUE_SIZE,
+            body_limit: DEFAULT_BODY_LIMIT,
+            max_cells: DEFAULT_MAX_CELLS,
+            job_ttl: Duration::from_secs(15 * 60),
+            max_finished_jobs: DEFAULT_MAX_FINISHED_JOBS,
+            token: None,
+            cors_origins: Vec::new(),
+            log_format: LogFormat::Text,
+            shutdown_grace: Duration::from_secs(30),
+            job_time_limit: Duration::from_secs(10 * 60),
+        }
+    }
+}
+
+impl Config {
+    /// Worker threads: the configured number, or one per core.
+    pub fn worker_count(&self) -> usize {
+        match self.workers {
+            Some(n) => usize::from(n),
+            None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        }
+    }
+
+    /// The request limits the planner enforces.
+    pub fn limits(&self) -> crate::request::Limits {
+        crate::request::Limits {
+            max_cells: self.max_cells,
+            ..crate::request::Limits::default()
+        }
+    }
+}
+
+/// A duration: whole seconds (`90`) or a number with a unit `ms`, `s`, `m`, `h`.
+pub fn parse_duration(text: &str) -> Result<Duration, String> {
+    let text = text.trim();
+    let split = text
+        .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .unwrap_or(text.len());
+    let (number, unit) = text.split_at(split);
+    let value: f64 = number
+        .parse()
+        .map_err(|_| format!("{text:?} is not a duration (e.g. 90, 30s, 15m, 2h)"))?;
+    let seconds = match unit.trim() {
+        "" | "s" => value,
+        "ms" => value / 1e3,
+        "m" | "min" => value * 60.0,
+        "h" => value * 3600.0,
+        other => return Err(format!("unknown unit {other:?} in {text:?} (ms, s, m, h)")),
+    };
+    Duration::try_from_secs_f64(seconds).map_err(|e| format!("{text:?}: {e}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        config: Config,
+    }
+
+    #[test]
+    fn durations_read_with_and_without_units() {
+        assert_eq!(parse_duration("90"), Ok(Duration::from_secs(90)));
+        assert_eq!(parse_duration("30s"), Ok(Duration::from_secs(30)));
+        assert_eq!(parse_duration("250ms"), Ok(Duration::from_millis(250)));
+        assert_eq!(parse_duration("15m"), Ok(Duration::from_secs(900)));
+        assert_eq!(parse_duration("1.5h"), Ok(Duration::from_secs(5400)));
+        assert!(parse_duration("soon").is_err());
+        assert!(parse_duration("5 days").is_err());
+    }
+
+    #[test]
+    fn flags_override_defaults() {
+        let cli = Cli::try_parse_from([
+            "fm2cover",
+            "--addr",
+            "0.0.0.0:9000",
+            "--workers",
+            "3",
+            "--queue-size",
+            "5",
+            "--cors-origins",
+            "http://a.example,http://b.example",
+            "--log-format",
+            "json",
+            "--job-ttl",
+            "2m",
+        ])
+        .unwrap();
+        let c = cli.config;
+        assert_eq!(c.addr, "0.0.0.0:9000".parse().unwrap());
+        assert_eq!(c.worker_count(), 3);
+        assert_eq!(c.queue_size, 5);
+        assert_eq!(c.cors_origins, ["http://a.example", "http://b.example"]);
+        assert_eq!(c.log_format, LogFormat::Json);
+        assert_eq!(c.job_ttl, Duration::from_secs(120));
+        assert!(Cli::try_parse_from(["fm2cover", "--workers", "0"]).is_err());
+    }
+
+    #[test]
+    fn the_default_matches_an_empty_command_line() {
+        // Only meaningful when no FM2COVER_ variable is set in the test environment.
+        if std::env::vars().any(|(k, _)| k.starts_with("FM2COVER_")) {
+            return;
+        }
+        let cli = Cli::try_parse_from(["fm2cover"]).unwrap();
+        assert_eq!(cli.config, Config::default());
+        assert_eq!(Config::default().limits().max_cells, DEFAULT_MAX_CELLS);
+    }
+}
