@@ -798,6 +798,15 @@ async fn the_committed_openapi_equals_the_generated_and_the_served_one() {
         committed == generated,
         "openapi/openapi.json is stale: regenerate it with `cargo run -- openapi > openapi/openapi.json` (never edit it by hand)"
     );
+    let printed = std::process::Command::new(env!("CARGO_BIN_EXE_fm2cover"))
+        .arg("openapi")
+        .output()
+        .unwrap();
+    assert!(printed.status.success());
+    assert!(
+        printed.stdout == committed.as_bytes(),
+        "`fm2cover openapi` prints the committed document"
+    );
     let app = spawn_app().await;
     let served: Value = app.get("/openapi.json").await.json().await.unwrap();
     let generated: Value = serde_json::from_str(&generated).unwrap();
