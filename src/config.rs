@@ -14,7 +14,11 @@ pub const DEFAULT_QUEUE_SIZE: usize = 64;
 /// Default request body limit: 64 MiB (a 1000 × 1000 grid as JSON text fits).
 pub const DEFAULT_BODY_LIMIT: usize = 64 * 1024 * 1024;
 /// Default limit on grid cells (width × height × layers).
-pub const DEFAULT_MAX_CELLS: u64 = 20_000_000;
+pub const DEFAULT_MAX_CELLS: u64 = 1 << 28;
+/// Default most columns (width × height) of a map.
+pub const DEFAULT_MAX_COLUMNS: u64 = 1 << 22;
+/// Default most cells FM² may solve on (the corridor's box × usable layers).
+pub const DEFAULT_MAX_FM2_CELLS: u64 = 16_000_000;
 /// Default number of finished jobs kept in memory.
 pub const DEFAULT_MAX_FINISHED_JOBS: usize = 256;
 
@@ -45,6 +49,12 @@ pub struct Config {
     /// Largest grid in cells (width × height × layers).
     #[arg(long, env = "FM2COVER_MAX_CELLS", default_value_t = DEFAULT_MAX_CELLS)]
     pub max_cells: u64,
+    /// Most columns (width × height) of a map: the terrain costs ~24 bytes a column.
+    #[arg(long, env = "FM2COVER_MAX_COLUMNS", default_value_t = DEFAULT_MAX_COLUMNS)]
+    pub max_columns: u64,
+    /// Most cells FM² may solve on (the corridor's box × usable layers), ~40 bytes each.
+    #[arg(long, env = "FM2COVER_MAX_FM2_CELLS", default_value_t = DEFAULT_MAX_FM2_CELLS)]
+    pub max_fm2_cells: u64,
     /// How long a finished job is kept (e.g. `900`, `30s`, `15m`, `2h`).
     #[arg(long, env = "FM2COVER_JOB_TTL", default_value = "15m", value_parser = parse_duration)]
     pub job_ttl: Duration,
@@ -76,6 +86,8 @@ impl Default for Config {
             queue_size: DEFAULT_QUEUE_SIZE,
             body_limit: DEFAULT_BODY_LIMIT,
             max_cells: DEFAULT_MAX_CELLS,
+            max_columns: DEFAULT_MAX_COLUMNS,
+            max_fm2_cells: DEFAULT_MAX_FM2_CELLS,
             job_ttl: Duration::from_secs(15 * 60),
             max_finished_jobs: DEFAULT_MAX_FINISHED_JOBS,
             token: None,
@@ -100,6 +112,8 @@ impl Config {
     pub fn limits(&self) -> crate::request::Limits {
         crate::request::Limits {
             max_cells: self.max_cells,
+            max_columns: self.max_columns,
+            max_fm2_cells: self.max_fm2_cells,
             ..crate::request::Limits::default()
         }
     }

@@ -7,6 +7,9 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand, ValueEnum};
 use fm2cover::config::{Config, LogFormat};
 use fm2cover::control::Control;
+use fm2cover::export::mission::{AltitudeFrame, Firmware, MissionOptions};
+use fm2cover::export::{self, ExportError};
+use fm2cover::plan::PlanResult;
 use fm2cover::request::{from_json, Limits, PlanRequest};
 use fm2cover::{examples, plan};
 
@@ -43,6 +46,12 @@ enum Command {
         /// Write the result here instead of standard output.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Altitude frame of mission files (qgc, wpl).
+        #[arg(long, value_enum, default_value_t = Frame::Absolute)]
+        altitude_frame: Frame,
+        /// Autopilot of mission files (qgc, wpl).
+        #[arg(long, value_enum, default_value_t = Autopilot::Px4)]
+        firmware: Autopilot,
     },
     /// Print a ready request body (`paper`: the built-in paper-like scenario).
     Example {
@@ -57,6 +66,14 @@ enum Command {
 enum Format {
     /// The result body of DESIGN §2.
     Json,
+    /// RFC 7946 FeatureCollection (needs map.origin).
+    Geojson,
+    /// QGroundControl .plan (needs map.origin).
+    Qgc,
+    /// QGC WPL 110 text, as Mission Planner reads it (needs map.origin).
+    Wpl,
+    /// KML 2.2 (needs map.origin).
+    Kml,
 }
 
 fn main() -> ExitCode {
@@ -74,7 +91,23 @@ fn main() -> ExitCode {
             request,
             format,
             out,
-        }) => run_plan(&request, format, out.as_deref()),
+            altitude_frame,
+            firmware,
+        }) => {
+            let mission = MissionOptions {
+                altitude_frame: match altitude_frame {
+                    Frame::Absolute => AltitudeFrame::Absolute,
+                    Frame::Relative => AltitudeFrame::Relative,
+                },
+                firmware: match firmware {
+                    Autopilot::Px4 => Firmware::Px4,
+                    Autopilot::Ardupilot => Firmware::Ardupilot,
+                    Autopilot::Generic => Firmware::Generic,
+                },
+                ..MissionOptions::default()
+            };
+            run_plan(&request, format, &mission, out.as_deref())
+        }
         Some(Command::Example { name }) => match examples::example(&name) {
             Some(req) => {
                 println!(
@@ -141,7 +174,49 @@ fn serve(config: Config) -> ExitCode {
     }
 }
 
-fn run_plan(path: &std::path::Path, format: Format, out: Option<&std::path::Path>) -> ExitCode {
+#[derive(Clone, Copy, ValueEnum)]
+enum Frame {
+    /// Above mean sea level (the map's datum).
+    Absolute,
+    /// Above the home position.
+    Relative,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Autopilot {
+    /// PX4.
+    Px4,
+    /// ArduPilot.
+    Ardupilot,
+    /// Any MAVLink autopilot.
+    Generic,
+}
+
+/// The result as text in `format`.
+fn render(
+    result: &PlanResult,
+    format: Format,
+    mission: &MissionOptions,
+) -> Result<String, ExportError> {
+    Ok(match format {
+        Format::Json => pretty(result),
+        Format::Geojson => pretty(&export::plan_geojson(result)?),
+        Format::Qgc => pretty(&export::qgc::qgc_plan(result, &result.waypoints, mission)?),
+        Format::Wpl => export::wpl::wpl(result, &result.waypoints, mission)?,
+        Format::Kml => export::kml::kml(result)?,
+    })
+}
+
+fn pretty<T: serde::Serialize>(value: &T) -> String {
+    serde_json::to_string_pretty(value).expect("results serialise")
+}
+
+fn run_plan(
+    path: &std::path::Path,
+    format: Format,
+    mission: &MissionOptions,
+    out: Option<&std::path::Path>,
+) -> ExitCode {
     let body = if path.as_os_str() == "-" {
         let mut buf = Vec::new();
         std::io::stdin().read_to_end(&mut buf).map(|_| buf)
@@ -184,8 +259,12 @@ fn run_plan(path: &std::path::Path, format: Format, out: Option<&std::path::Path
         total_ms = result.timings_ms.total,
         "planned"
     );
-    let text = match format {
-        Format::Json => serde_json::to_string_pretty(&result).expect("a result serialises"),
+    let text = match render(&result, format, mission) {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
     };
     let written = match out {
         Some(p) => std::fs::write(p, text + "\n"),

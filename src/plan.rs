@@ -207,6 +207,8 @@ pub struct PlanResult {
     pub flight_level: FlightLevelReport,
     /// Coverage of the area by the path's footprint.
     pub coverage: CoverageReport,
+    /// The path simplified into the waypoints of the mission files.
+    pub waypoints: crate::export::waypoints::Waypoints,
     /// Columns of the corridor W0.
     pub corridor_columns: usize,
     /// Cells FM² solved on: the corridor's box times the layers the path can use.
@@ -256,6 +258,12 @@ pub fn plan(
 
     let t = Instant::now();
     let flight_level = adherence(&problem.map, p.flight_level_m, &path.points);
+    let waypoints = crate::export::waypoints::simplify_path(
+        &problem.map,
+        &path.points,
+        p.flight_level_m,
+        p.waypoint_tolerance_m,
+    );
     let xy: Vec<[f64; 2]> = path.points.iter().map(|p| [p[0], p[1]]).collect();
     let (area_m2, covered_fraction) =
         coverage::footprint_coverage(problem.area.vertices(), &xy, p.band_spacing_m / 2.0);
@@ -293,6 +301,7 @@ pub fn plan(
             covered_fraction,
             zigzag_outside_m: zz.coverage.zigzag_outside_m,
         },
+        waypoints,
         corridor_columns: path.corridor_columns,
         fm2_cells: path.window_cells,
         grid: grid_report(map),

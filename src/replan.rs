@@ -377,6 +377,12 @@ pub fn replan(
         local_fm2_cells: local_cells,
     };
     let flight_level = plan::adherence(map, p.flight_level_m, &path);
+    let waypoints = crate::export::waypoints::simplify_path(
+        &new_map,
+        &path,
+        p.flight_level_m,
+        p.waypoint_tolerance_m,
+    );
     let xy: Vec<[f64; 2]> = path.iter().map(|q| [q[0], q[1]]).collect();
     let (area_m2, covered_fraction) =
         coverage::footprint_coverage(problem.area.vertices(), &xy, p.band_spacing_m / 2.0);
@@ -413,6 +419,7 @@ pub fn replan(
                 covered_fraction,
                 zigzag_outside_m: 0.0,
             },
+            waypoints,
             corridor_columns: 0,
             fm2_cells: local_cells,
             grid: plan::grid_report(map),

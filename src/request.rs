@@ -428,6 +428,10 @@ pub struct ParamsSpec {
     /// Differential Evolution settings.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub de: Option<DeSpec>,
+    /// Tolerance of the waypoint simplification for mission files (default a
+    /// quarter of a cell).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub waypoint_tolerance_m: Option<f64>,
 }
 
 /// Differential Evolution settings (all optional; defaults are the paper's).
@@ -606,6 +610,8 @@ pub struct Params {
     pub angle_range_deg: [f64; 2],
     /// DE settings.
     pub de: crate::optimize::DeSettings,
+    /// Waypoint simplification tolerance (m).
+    pub waypoint_tolerance_m: f64,
 }
 
 /// A checked request: what the pipeline runs on.
@@ -1096,6 +1102,15 @@ fn parse_params(
             ),
         ));
     }
+    let waypoint_tolerance_m = spec
+        .waypoint_tolerance_m
+        .unwrap_or_else(|| crate::export::waypoints::default_tolerance(c));
+    if !(waypoint_tolerance_m.is_finite() && waypoint_tolerance_m >= 0.0) {
+        errors.push(FieldError::new(
+            "/params/waypoint_tolerance_m",
+            format!("must be a non-negative number of metres, got {waypoint_tolerance_m}"),
+        ));
+    }
     let de_spec = spec.de.clone().unwrap_or_default();
     let population = de_spec.population.unwrap_or(20);
     let generations = de_spec.generations.unwrap_or(30);
@@ -1149,6 +1164,7 @@ fn parse_params(
             cr,
             seed: de_spec.seed.unwrap_or(1),
         },
+        waypoint_tolerance_m,
     })
 }
 

@@ -50,6 +50,8 @@ pub enum ApiError {
     Infeasible(FieldError),
     /// The result has no georeference for a geographic format.
     NeedsOrigin(String),
+    /// A mission file was asked for a result without a path (a zigzag-only answer).
+    NoPath(String),
     /// A query parameter has an unusable value.
     BadParameter {
         /// The parameter.
@@ -127,9 +129,11 @@ impl ApiError {
             Self::MalformedJson(_) | Self::BadParameter { .. } => StatusCode::BAD_REQUEST,
             Self::UnsupportedMediaType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             Self::PayloadTooLarge { .. } => StatusCode::PAYLOAD_TOO_LARGE,
-            Self::Invalid(_) | Self::Infeasible(_) | Self::NeedsOrigin(_) | Self::TimeLimit(_) => {
-                StatusCode::UNPROCESSABLE_ENTITY
-            }
+            Self::Invalid(_)
+            | Self::Infeasible(_)
+            | Self::NeedsOrigin(_)
+            | Self::NoPath(_)
+            | Self::TimeLimit(_) => StatusCode::UNPROCESSABLE_ENTITY,
             Self::NotFound(_) | Self::JobNotFound(_) => StatusCode::NOT_FOUND,
             Self::NotReady(_) => StatusCode::CONFLICT,
             Self::QueueFull { .. } => StatusCode::TOO_MANY_REQUESTS,
@@ -185,6 +189,7 @@ impl ApiError {
                 m.clone(),
                 vec![FieldError::new("/map/origin", m.clone())],
             ),
+            Self::NoPath(m) => ("no-path", "The result has no path", m.clone(), vec![]),
             Self::BadParameter { name, detail } => (
                 "invalid-parameter",
                 "Invalid query parameter",

@@ -81,16 +81,25 @@ pub enum ResultFormat {
     Json,
     /// RFC 7946 (`application/geo+json`).
     GeoJson,
+    /// QGroundControl mission (`.plan`, JSON).
+    Qgc,
+    /// Mission Planner / QGC WPL 110 text (`.waypoints`).
+    Wpl,
+    /// KML 2.2 for Google Earth.
+    Kml,
 }
 
 impl ResultFormat {
     /// Names accepted in `?format=`.
-    pub const NAMES: &'static [&'static str] = &["json", "geojson"];
+    pub const NAMES: &'static [&'static str] = &["json", "geojson", "qgc", "wpl", "kml"];
 
     fn from_name(name: &str) -> Option<Self> {
         match name {
             "json" => Some(Self::Json),
             "geojson" => Some(Self::GeoJson),
+            "qgc" => Some(Self::Qgc),
+            "wpl" => Some(Self::Wpl),
+            "kml" => Some(Self::Kml),
             _ => None,
         }
     }
@@ -99,8 +108,50 @@ impl ResultFormat {
         match media {
             "application/json" => Some(Self::Json),
             "application/geo+json" => Some(Self::GeoJson),
+            "application/vnd.google-earth.kml+xml" => Some(Self::Kml),
             _ => None,
         }
+    }
+}
+
+/// Mission-file settings from the query: `altitude_frame=absolute|relative` and
+/// `firmware=px4|ardupilot|generic` (defaults absolute, PX4).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct MissionQuery(pub crate::export::mission::MissionOptions);
+
+impl FromRequestParts<AppState> for MissionQuery {
+    type Rejection = ApiError;
+
+    async fn from_request_parts(parts: &mut Parts, _: &AppState) -> Result<Self, ApiError> {
+        let mut options = crate::export::mission::MissionOptions::default();
+        for pair in parts
+            .uri
+            .query()
+            .unwrap_or("")
+            .split('&')
+            .filter(|p| !p.is_empty())
+        {
+            let (key, value) = pair.split_once('=').unwrap_or((pair, ""));
+            let word = serde_json::Value::String(value.to_string());
+            match key {
+                "altitude_frame" => {
+                    options.altitude_frame =
+                        serde_json::from_value(word).map_err(|_| ApiError::BadParameter {
+                            name: "altitude_frame",
+                            detail: "absolute or relative".into(),
+                        })?
+                }
+                "firmware" => {
+                    options.firmware =
+                        serde_json::from_value(word).map_err(|_| ApiError::BadParameter {
+                            name: "firmware",
+                            detail: "px4, ardupilot or generic".into(),
+                        })?
+                }
+                _ => {}
+            }
+        }
+        Ok(Self(options))
     }
 }
 

@@ -9,7 +9,7 @@ use utoipa::ToSchema;
 use uuid::Uuid;
 
 use super::error::{ApiError, Problem};
-use super::extract::{ApiJson, JobId, ResultFormat};
+use super::extract::{ApiJson, JobId, MissionQuery, ResultFormat};
 use super::format::render;
 use super::telemetry::record_timings;
 use super::AppState;
@@ -152,7 +152,7 @@ pub async fn job_status(
     get, path = "/v1/jobs/{id}/result", tag = "jobs",
     params(
         ("id" = Uuid, Path, description = "The job's id"),
-        ("format" = Option<String>, Query, description = "json (default) or geojson; overrides Accept"),
+        ("format" = Option<String>, Query, description = "json (default), geojson, qgc, wpl or kml; overrides Accept"), ("altitude_frame" = Option<String>, Query, description = "mission files: absolute (AMSL, default) or relative (to home)"), ("firmware" = Option<String>, Query, description = "mission files: px4 (default), ardupilot or generic"),
     ),
     responses(
         (status = 200, description = "The result", content(
@@ -171,13 +171,14 @@ pub async fn job_result(
     State(app): State<AppState>,
     JobId(id): JobId,
     format: ResultFormat,
+    MissionQuery(mission): MissionQuery,
 ) -> Result<Response, ApiError> {
     let s = app
         .jobs
         .get(id)
         .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
     match s.result {
-        Some(result) => render(result.as_ref(), format),
+        Some(result) => render(result.as_ref(), format, &mission),
         None => Err(ApiError::NotReady(s.status)),
     }
 }

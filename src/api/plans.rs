@@ -4,7 +4,7 @@ use axum::extract::State;
 use axum::response::Response;
 
 use super::error::{ApiError, Problem};
-use super::extract::{ApiJson, ResultFormat};
+use super::extract::{ApiJson, MissionQuery, ResultFormat};
 use super::format::render;
 use super::jobs::planned;
 use super::telemetry::record_timings;
@@ -27,7 +27,7 @@ impl From<RunError> for ApiError {
 #[utoipa::path(
     post, path = "/v1/plan", tag = "plans",
     request_body(content = PlanRequest, content_type = "application/json"),
-    params(("format" = Option<String>, Query, description = "json (default) or geojson; overrides Accept")),
+    params(("format" = Option<String>, Query, description = "json (default), geojson, qgc, wpl or kml; overrides Accept"), ("altitude_frame" = Option<String>, Query, description = "mission files: absolute (AMSL, default) or relative (to home)"), ("firmware" = Option<String>, Query, description = "mission files: px4 (default), ardupilot or generic")),
     responses(
         (status = 200, description = "The plan", content(
             (PlanResult = "application/json"),
@@ -47,17 +47,18 @@ impl From<RunError> for ApiError {
 pub async fn post_plan(
     State(app): State<AppState>,
     format: ResultFormat,
+    MissionQuery(mission): MissionQuery,
     ApiJson(request): ApiJson<PlanRequest>,
 ) -> Result<Response, ApiError> {
     let result: PlanResult = app.jobs.run(planned(request, app.limits)).await?;
-    render(&result, format)
+    render(&result, format, &mission)
 }
 
 /// Differential Evolution and the zigzag only (no FM²): α, cost, zigzag, statistics.
 #[utoipa::path(
     post, path = "/v1/zigzag", tag = "plans",
     request_body(content = PlanRequest, content_type = "application/json"),
-    params(("format" = Option<String>, Query, description = "json (default) or geojson; overrides Accept")),
+    params(("format" = Option<String>, Query, description = "json (default), geojson, qgc, wpl or kml; overrides Accept"), ("altitude_frame" = Option<String>, Query, description = "mission files: absolute (AMSL, default) or relative (to home)"), ("firmware" = Option<String>, Query, description = "mission files: px4 (default), ardupilot or generic")),
     responses(
         (status = 200, description = "The zigzag", content(
             (ZigzagResult = "application/json"),
@@ -77,6 +78,7 @@ pub async fn post_plan(
 pub async fn post_zigzag(
     State(app): State<AppState>,
     format: ResultFormat,
+    MissionQuery(mission): MissionQuery,
     ApiJson(request): ApiJson<PlanRequest>,
 ) -> Result<Response, ApiError> {
     let limits = app.limits;
@@ -90,5 +92,5 @@ pub async fn post_zigzag(
             r
         })
         .await?;
-    render(&result, format)
+    render(&result, format, &mission)
 }

@@ -636,7 +636,7 @@ async fn an_unknown_example_is_404() {
 async fn unknown_formats_are_400_and_geojson_without_an_origin_is_422() {
     let app = spawn_app().await;
     let p = problem(
-        app.post_json("/v1/plan?format=kml", &example()).await,
+        app.post_json("/v1/plan?format=shp", &example()).await,
         400,
         "invalid-parameter",
     )
@@ -654,12 +654,83 @@ async fn unknown_formats_are_400_and_geojson_without_an_origin_is_422() {
     )
     .await;
     assert_eq!(first_error(&p).0, "/map/origin");
+    for format in ["qgc", "wpl", "kml"] {
+        let p = problem(
+            app.get(&format!("/v1/jobs/{id}/result?format={format}"))
+                .await,
+            422,
+            "needs-origin",
+        )
+        .await;
+        assert_eq!(first_error(&p).0, "/map/origin");
+    }
     problem(
-        app.get(&format!("/v1/jobs/{id}/result?format=qgc")).await,
+        app.get(&format!(
+            "/v1/jobs/{id}/result?format=qgc&altitude_frame=sideways"
+        ))
+        .await,
         400,
         "invalid-parameter",
     )
     .await;
+    // A zigzag-only answer has no path to fly.
+    problem(
+        app.post_json("/v1/zigzag?format=qgc", &example()).await,
+        422,
+        "no-path",
+    )
+    .await;
+    app.stop().await.unwrap();
+}
+
+#[tokio::test]
+async fn mission_files_come_with_their_media_types_and_waypoints() {
+    let app = spawn_app().await;
+    let plan: Value = app
+        .post_json("/v1/plan", &example())
+        .await
+        .json()
+        .await
+        .unwrap();
+    let count = plan["waypoints"]["points"].as_array().unwrap().len();
+    assert!(count >= 2 && count < plan["path"].as_array().unwrap().len());
+    let r = app
+        .post_json(
+            "/v1/plan?format=qgc&altitude_frame=relative&firmware=ardupilot",
+            &example(),
+        )
+        .await;
+    assert_eq!(r.status(), 200);
+    assert_eq!(r.headers()[CONTENT_TYPE], "application/json");
+    assert!(r.headers()["content-disposition"]
+        .to_str()
+        .unwrap()
+        .contains(".plan"));
+    let qgc: Value = r.json().await.unwrap();
+    assert_eq!(qgc["fileType"], "Plan");
+    assert_eq!(qgc["mission"]["firmwareType"], 3);
+    let items = qgc["mission"]["items"].as_array().unwrap();
+    assert_eq!(items.len(), count);
+    assert!(items.iter().all(|i| i["frame"] == 3));
+    let r = app.post_json("/v1/plan?format=wpl", &example()).await;
+    assert_eq!(r.headers()[CONTENT_TYPE], "text/plain; charset=utf-8");
+    let text = r.text().await.unwrap();
+    assert!(text.starts_with("QGC WPL 110\n"));
+    assert_eq!(
+        text.lines().count(),
+        1 + 1 + count,
+        "header, home, waypoints"
+    );
+    let r = app.post_json("/v1/plan?format=kml", &example()).await;
+    assert_eq!(
+        r.headers()[CONTENT_TYPE],
+        "application/vnd.google-earth.kml+xml"
+    );
+    assert!(r
+        .text()
+        .await
+        .unwrap()
+        .contains("<altitudeMode>absolute</altitudeMode>"));
     app.stop().await.unwrap();
 }
 

@@ -149,3 +149,54 @@ fn bad_input_names_the_field_and_exits_with_status_2() {
     let out = bin().args(["example", "nope"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn plan_writes_each_export_format() {
+    let dir = scratch("formats");
+    let req = dir.join("paper.json");
+    std::fs::write(
+        &req,
+        serde_json::to_vec(&fm2cover::examples::paper()).unwrap(),
+    )
+    .unwrap();
+    let run = |format: &str| {
+        let out = bin()
+            .args([
+                "plan",
+                "--request",
+                req.to_str().unwrap(),
+                "--format",
+                format,
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{format}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let gj: serde_json::Value = serde_json::from_str(&run("geojson")).unwrap();
+    assert_eq!(gj["type"], "FeatureCollection");
+    let qgc: serde_json::Value = serde_json::from_str(&run("qgc")).unwrap();
+    assert_eq!(qgc["fileType"], "Plan");
+    assert!(run("wpl").starts_with("QGC WPL 110"));
+    assert!(run("kml").contains("<kml"));
+    // Without an origin the geographic formats are a clear error, status 2.
+    let mut v = serde_json::to_value(fm2cover::examples::paper()).unwrap();
+    v["map"].as_object_mut().unwrap().remove("origin");
+    std::fs::write(&req, serde_json::to_vec(&v).unwrap()).unwrap();
+    let out = bin()
+        .args([
+            "plan",
+            "--request",
+            req.to_str().unwrap(),
+            "--format",
+            "qgc",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("map.origin"));
+}
