@@ -10,6 +10,7 @@ use fm2cover::control::Control;
 use fm2cover::export::mission::{AltitudeFrame, Firmware, MissionOptions};
 use fm2cover::export::{self, ExportError};
 use fm2cover::plan::PlanResult;
+use fm2cover::replan::{replan, ReplanRequest};
 use fm2cover::request::{from_json, Limits, PlanRequest};
 use fm2cover::{examples, plan};
 
@@ -52,6 +53,22 @@ enum Command {
         /// Autopilot of mission files (qgc, wpl).
         #[arg(long, value_enum, default_value_t = Autopilot::Px4)]
         firmware: Autopilot,
+    },
+    /// Replan in flight: a new path from the UAV's position around new obstacles.
+    Replan {
+        /// The replan request (JSON); `-` reads standard input.
+        #[arg(long)]
+        request: PathBuf,
+        /// The result of the plan being flown (as `fm2cover plan` wrote it): its path
+        /// is reused instead of recomputed.
+        #[arg(long)]
+        plan: Option<PathBuf>,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = Format::Json)]
+        format: Format,
+        /// Write the result here instead of standard output.
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Print a ready request body (`paper`: the built-in paper-like scenario).
     Example {
@@ -108,6 +125,12 @@ fn main() -> ExitCode {
             };
             run_plan(&request, format, &mission, out.as_deref())
         }
+        Some(Command::Replan {
+            request,
+            plan,
+            format,
+            out,
+        }) => run_replan(&request, plan.as_deref(), format, out.as_deref()),
         Some(Command::Example { name }) => match examples::example(&name) {
             Some(req) => {
                 println!(
@@ -211,26 +234,94 @@ fn pretty<T: serde::Serialize>(value: &T) -> String {
     serde_json::to_string_pretty(value).expect("results serialise")
 }
 
+/// Read a JSON file (`-`: standard input) into `T`, or say why not.
+fn read_json<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> Result<T, String> {
+    let body = if path.as_os_str() == "-" {
+        let mut buf = Vec::new();
+        std::io::stdin().read_to_end(&mut buf).map(|_| buf)
+    } else {
+        std::fs::read(path)
+    }
+    .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    from_json(&body).map_err(|e| e.to_string())
+}
+
+/// Print a failed run's errors, each with its pointer.
+fn report(e: &plan::PlanError) -> ExitCode {
+    for fe in e.field_errors() {
+        eprintln!("error: {fe}");
+    }
+    if e.field_errors().is_empty() {
+        eprintln!("error: {e}");
+    }
+    ExitCode::from(2)
+}
+
+/// Write `text` to `out` or standard output.
+fn write_out(text: String, out: Option<&std::path::Path>) -> ExitCode {
+    let written = match out {
+        Some(p) => std::fs::write(p, text + "\n"),
+        None => writeln!(std::io::stdout(), "{text}"),
+    };
+    match written {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: cannot write the result: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn run_replan(
+    path: &std::path::Path,
+    plan_file: Option<&std::path::Path>,
+    format: Format,
+    out: Option<&std::path::Path>,
+) -> ExitCode {
+    let request: ReplanRequest = match read_json(path) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let held: Option<PlanResult> = match plan_file.map(read_json) {
+        None => None,
+        Some(Ok(r)) => Some(r),
+        Some(Err(e)) => {
+            eprintln!("error: --plan: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let result = match replan(&request, &Limits::default(), &Control::new(), held.as_ref()) {
+        Ok(r) => r,
+        Err(e) => return report(&e),
+    };
+    tracing::info!(
+        added_length_m = result.changes.added_length_m,
+        total_ms = result.plan.timings_ms.total,
+        "replanned"
+    );
+    let text = match format {
+        Format::Json => pretty(&result),
+        _ => match render(&result.plan, format, &MissionOptions::default()) {
+            Ok(t) => t,
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
+        },
+    };
+    write_out(text, out)
+}
+
 fn run_plan(
     path: &std::path::Path,
     format: Format,
     mission: &MissionOptions,
     out: Option<&std::path::Path>,
 ) -> ExitCode {
-    let body = if path.as_os_str() == "-" {
-        let mut buf = Vec::new();
-        std::io::stdin().read_to_end(&mut buf).map(|_| buf)
-    } else {
-        std::fs::read(path)
-    };
-    let body = match body {
-        Ok(b) => b,
-        Err(e) => {
-            eprintln!("error: cannot read {}: {e}", path.display());
-            return ExitCode::from(2);
-        }
-    };
-    let request: PlanRequest = match from_json(&body) {
+    let request: PlanRequest = match read_json(path) {
         Ok(r) => r,
         Err(e) => {
             eprintln!("error: {e}");
@@ -242,15 +333,7 @@ fn run_plan(
     });
     let result = match plan::plan(&request, &Limits::default(), &control) {
         Ok(r) => r,
-        Err(e) => {
-            for fe in e.field_errors() {
-                eprintln!("error: {fe}");
-            }
-            if e.field_errors().is_empty() {
-                eprintln!("error: {e}");
-            }
-            return ExitCode::from(2);
-        }
+        Err(e) => return report(&e),
     };
     tracing::info!(
         alpha_deg = result.alpha_deg,
@@ -259,22 +342,11 @@ fn run_plan(
         total_ms = result.timings_ms.total,
         "planned"
     );
-    let text = match render(&result, format, mission) {
-        Ok(t) => t,
+    match render(&result, format, mission) {
+        Ok(text) => write_out(text, out),
         Err(e) => {
             eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
-    };
-    let written = match out {
-        Some(p) => std::fs::write(p, text + "\n"),
-        None => writeln!(std::io::stdout(), "{text}"),
-    };
-    match written {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: cannot write the result: {e}");
-            ExitCode::from(1)
+            ExitCode::from(2)
         }
     }
 }

@@ -111,6 +111,9 @@ pub struct ReplanChanges {
     pub reused_plan: bool,
     /// Cells the local FM² solved on.
     pub local_fm2_cells: usize,
+    /// Time to get the old path (ms): reading the held plan, or a new FM² without the
+    /// new obstacles.
+    pub old_path_ms: f64,
 }
 
 /// A replan's answer: a plan's fields for the path from the UAV to the goal, and
@@ -206,13 +209,14 @@ pub fn replan(
         }
         let ring = AreaPolygon::parse(&o.polygon, &format!("{at}/polygon"), limits.max_vertices)
             .map_err(|e| PlanError::Invalid(InvalidRequest(vec![e])))?;
-        for inflated in inflate(ring.vertices(), clearance) {
+        let rings = inflate(ring.vertices(), clearance);
+        for inflated in &rings {
             new_map.add_obstacle(Obstacle {
-                polygon: inflated,
+                polygon: inflated.clone(),
                 top_m: o.top_m + clearance,
             });
         }
-        used.push(n);
+        used.push((n, rings));
     }
     if !new_map.is_free_point(position) {
         return Err(invalid(
@@ -286,10 +290,7 @@ pub fn replan(
                 .points
         }
     };
-    let old_params: Vec<f64> = old_full
-        .iter()
-        .map(|q| along.project([q[0], q[1]]).0)
-        .collect();
+    let old_params = along.project_path(&old_full);
     let from = nearest_index(&old_full, position, &old_params, progress);
     let old_rest = &old_full[from..];
     let old_rest_params = &old_params[from..];
@@ -307,9 +308,21 @@ pub fn replan(
         p.corridor_radius_m,
     );
     let mut changed_last: Option<f64> = None;
+    // Which new obstacles touch those columns: only they can close the corridor.
+    let mut touching = vec![false; used.len()];
     for (n, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
         let (i, j) = (cols.i0 + n % cols.shape.nx, cols.j0 + n / cols.shape.nx);
         if new_map.blocked_layers(i, j) != map.blocked_layers(i, j) {
+            let cell = geo::Rect::new(
+                (i as f64 * c, j as f64 * c),
+                ((i + 1) as f64 * c, (j + 1) as f64 * c),
+            );
+            for (t, (_, rings)) in touching.iter_mut().zip(&used) {
+                *t = *t
+                    || rings
+                        .iter()
+                        .any(|r| geo::Intersects::intersects(&cell, &polygon_of(r)));
+            }
             let s = along
                 .project([(i as f64 + 0.5) * c, (j as f64 + 0.5) * c])
                 .0;
@@ -321,12 +334,13 @@ pub fn replan(
 
     let t = Instant::now();
     control.report(Stage::Arrival, 0.0);
-    let (path, rejoin, local_cells, timings) = match changed_last {
+    let (path, rejoin, rejoin_index, local_cells, timings) = match changed_last {
         None => (
             std::iter::once(position)
                 .chain(old_rest.iter().skip(1).copied())
                 .collect::<Vec<_>>(),
             progress,
+            0,
             0,
             None,
         ),
@@ -352,12 +366,20 @@ pub fn replan(
                 true,
             )
             .map_err(|e| match e {
-                Fm2Error::CorridorCut { x, y } => blocking_obstacle(req, &used, [x, y]),
+                Fm2Error::CorridorCut { x, y } => {
+                    let candidates: Vec<usize> = used
+                        .iter()
+                        .zip(&touching)
+                        .filter(|(_, t)| **t)
+                        .map(|((n, _), _)| *n)
+                        .collect();
+                    blocking_obstacle(req, &candidates, [x, y])
+                }
                 other => fm2_error(other),
             })?;
             let mut path = solved.points;
             path.extend(old_rest.iter().skip(k + 1).copied());
-            (path, rejoin_s, solved.window_cells, Some(solved.timings))
+            (path, rejoin_s, k, solved.window_cells, Some(solved.timings))
         }
     };
     let fm2_ms = ms(t);
@@ -365,11 +387,19 @@ pub fn replan(
     let t = Instant::now();
     let length = |pts: &[[f64; 3]]| -> f64 { pts.windows(2).map(|w| dist3(w[0], w[1])).sum() };
     let (path_length_m, old_length) = (length(&path), length(old_rest));
-    let far = |q: &[f64; 3]| distance_to_polyline(*q, old_rest) > c;
+    // The spliced tail is the old path itself: only the local part can differ, and
+    // only from the old path's stretch up to the rejoin point.
+    let local_len = path
+        .len()
+        .saturating_sub(old_rest.len().saturating_sub(rejoin_index + 1));
+    let old_local = &old_rest[..(rejoin_index + 1).min(old_rest.len())];
+    let far = |q: &[f64; 3]| distance_to_polyline(*q, old_local) > c;
+    let local = &path[..local_len];
     let changes = ReplanChanges {
         added_length_m: path_length_m - old_length,
-        leaves_old_at: path.iter().find(|q| far(q)).copied(),
-        rejoins_old_at: path.iter().rev().find(|q| far(q)).copied(),
+        leaves_old_at: local.iter().find(|q| far(q)).copied(),
+        rejoins_old_at: local.iter().rev().find(|q| far(q)).copied(),
+        old_path_ms: old_ms,
         progress_m: progress,
         rejoin_progress_m: rejoin,
         obstacles_used: used.len(),
@@ -427,7 +457,7 @@ pub fn replan(
             origin: map.origin().copied(),
             timings_ms: Timings {
                 validate,
-                de: old_ms,
+                de: 0.0,
                 fm2: fm2_ms,
                 velocity: ft.velocity,
                 flight_level: ft.flight_level,
@@ -441,7 +471,8 @@ pub fn replan(
     })
 }
 
-/// The obstacle nearest to where the corridor was cut, as a 422 naming its index.
+/// Of the obstacles that touch the corridor, the one nearest to where it was cut, as
+/// a 422 naming its index.
 fn blocking_obstacle(req: &ReplanRequest, used: &[usize], at: [f64; 2]) -> PlanError {
     let nearest = used
         .iter()
@@ -473,14 +504,18 @@ fn blocking_obstacle(req: &ReplanRequest, used: &[usize], at: [f64; 2]) -> PlanE
 }
 
 /// The polygon grown by `by` metres (its exterior rings).
+fn polygon_of(ring: &[[f64; 2]]) -> Polygon {
+    Polygon::new(
+        LineString::from(ring.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>()),
+        vec![],
+    )
+}
+
 fn inflate(ring: &[[f64; 2]], by: f64) -> Vec<Vec<[f64; 2]>> {
     if by <= 0.0 {
         return vec![ring.to_vec()];
     }
-    let poly = Polygon::new(
-        LineString::from(ring.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>()),
-        vec![],
-    );
+    let poly = polygon_of(ring);
     let grown: Vec<Vec<[f64; 2]>> = poly
         .buffer(by)
         .0
@@ -555,8 +590,41 @@ impl<'a> Along<'a> {
 
     /// (arc length, distance) of the point of the polyline nearest to `p`.
     fn project(&self, p: [f64; 2]) -> (f64, f64) {
-        let mut best = (0.0, f64::INFINITY);
-        for (n, w) in self.line.windows(2).enumerate() {
+        let (s, d, _) = self.project_in(p, 0, self.line.len());
+        (s, d)
+    }
+
+    /// Arc lengths of a path that follows the polyline in order: each point is
+    /// projected onto the segments near the previous point's, and onto all of them
+    /// when that window's best is far off, so the cost stays linear.
+    fn project_path(&self, path: &[[f64; 3]]) -> Vec<f64> {
+        const BEHIND: usize = 8;
+        const AHEAD: usize = 64;
+        let mut segment: usize = 0;
+        path.iter()
+            .map(|q| {
+                let p = [q[0], q[1]];
+                let lo = segment.saturating_sub(BEHIND);
+                let near = self.project_in(p, lo, segment + AHEAD);
+                let (s, _, n) = if near.1 > 50.0 {
+                    self.project_in(p, 0, self.line.len())
+                } else {
+                    near
+                };
+                segment = n;
+                s
+            })
+            .collect()
+    }
+
+    /// (arc length, distance, segment) of the nearest point on the segments that
+    /// start at vertices [lo, hi).
+    fn project_in(&self, p: [f64; 2], lo: usize, hi: usize) -> (f64, f64, usize) {
+        let hi = (hi + 1).min(self.line.len());
+        let lo = lo.min(hi);
+        let mut best = (0.0, f64::INFINITY, lo);
+        for (n, w) in self.line[lo..hi].windows(2).enumerate() {
+            let n = n + lo;
             let (a, b) = (w[0], w[1]);
             let d = [b[0] - a[0], b[1] - a[1]];
             let len2 = d[0] * d[0] + d[1] * d[1];
@@ -567,7 +635,7 @@ impl<'a> Along<'a> {
             };
             let dist = (a[0] + t * d[0] - p[0]).hypot(a[1] + t * d[1] - p[1]);
             if dist < best.1 {
-                best = (self.cumulative[n] + t * len2.sqrt(), dist);
+                best = (self.cumulative[n] + t * len2.sqrt(), dist, n);
             }
         }
         best

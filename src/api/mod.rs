@@ -17,6 +17,7 @@ pub mod jobs;
 pub mod meta;
 pub mod openapi;
 pub mod plans;
+pub mod replan;
 pub mod telemetry;
 
 use std::future::Future;
@@ -68,6 +69,7 @@ fn v1_routes() -> OpenApiRouter<AppState> {
         .routes(routes!(jobs::job_result))
         .routes(routes!(plans::post_plan))
         .routes(routes!(plans::post_zigzag))
+        .routes(routes!(replan::post_replan))
         .routes(routes!(meta::example))
 }
 

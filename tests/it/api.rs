@@ -1027,3 +1027,57 @@ async fn shutdown_turns_readiness_off_refuses_new_plans_and_lets_running_ones_fi
         .expect("the server stops")
         .unwrap();
 }
+
+#[tokio::test]
+async fn replan_reuses_a_held_plan_and_names_an_obstacle_that_closes_the_corridor() {
+    let app = spawn_app().await;
+    let id = app.submit(&example()).await;
+    let (status, _) = app.wait(&id).await;
+    assert_eq!(status["status"], "succeeded");
+    let plan: Value = app
+        .get(&format!("/v1/jobs/{id}/result"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    let path = plan["path"].as_array().unwrap();
+    let at = |f: f64| path[(f * path.len() as f64) as usize].clone();
+    let (pos, mid) = (at(0.4), at(0.5));
+    let (x, y, z) = (
+        mid[0].as_f64().unwrap(),
+        mid[1].as_f64().unwrap(),
+        mid[2].as_f64().unwrap(),
+    );
+    let mut body = example();
+    body["alpha_deg"] = plan["alpha_deg"].clone();
+    body["position"] = pos.clone();
+    body["plan_id"] = json!(id);
+    body["obstacles"] = json!([{"polygon": [[x - 15.0, y - 15.0], [x + 15.0, y - 15.0], [x + 15.0, y + 15.0], [x - 15.0, y + 15.0]], "top_m": z + 60.0}]);
+    let r = app.post_json("/v1/replan", &body).await;
+    let status = r.status();
+    let v: Value = r.json().await.unwrap();
+    assert_eq!(status, 200, "{v}");
+    assert_eq!(v["changes"]["reused_plan"], true);
+    assert!(v["changes"]["added_length_m"].as_f64().unwrap() > 0.0);
+    assert_eq!(v["path"][0], pos);
+    assert_eq!(v["path"].as_array().unwrap().last(), path.last());
+    // The same replan as GeoJSON.
+    let r = app.post_json("/v1/replan?format=geojson", &body).await;
+    assert_eq!(r.status(), 200);
+    // A wall across the corridor up to the sky: 422 naming obstacle 1.
+    body["obstacles"] = json!([
+        {"polygon": [[20, 800], [60, 800], [60, 840]], "top_m": 500},
+        {"polygon": [[x - 5.0, y - 60.0], [x + 5.0, y - 60.0], [x + 5.0, y + 60.0], [x - 5.0, y + 60.0]], "top_m": 10000}
+    ]);
+    let p = problem(app.post_json("/v1/replan", &body).await, 422, "infeasible").await;
+    assert_eq!(first_error(&p).0, "/obstacles/1", "{p}");
+    // A plan id the service does not hold.
+    body["plan_id"] = json!("00000000-0000-4000-8000-000000000000");
+    problem(
+        app.post_json("/v1/replan", &body).await,
+        404,
+        "job-not-found",
+    )
+    .await;
+    app.stop().await.unwrap();
+}

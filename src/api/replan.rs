@@ -1,0 +1,70 @@
+//! `/v1/replan`: a new path from where the UAV is, around new obstacles.
+
+use axum::extract::State;
+use axum::response::Response;
+
+use super::error::{ApiError, Problem};
+use super::extract::{ApiJson, MissionQuery, ResultFormat};
+use super::format::render;
+use super::telemetry::record_timings;
+use super::AppState;
+use crate::replan::{replan, ReplanRequest, ReplanResult};
+use crate::request::FieldError;
+
+/// Replan in flight: the path from the UAV's `position` to the goal along the rest
+/// of the zigzag at α, around the new `obstacles`. With the `plan_id` of a job the
+/// service still holds, its path is reused and only the stretch the obstacles touch
+/// is recomputed.
+#[utoipa::path(
+    post, path = "/v1/replan", tag = "plans",
+    request_body(content = ReplanRequest, content_type = "application/json"),
+    params(("format" = Option<String>, Query, description = "json (default), geojson, qgc, wpl or kml; overrides Accept"), ("altitude_frame" = Option<String>, Query, description = "mission files: absolute (AMSL, default) or relative (to home)"), ("firmware" = Option<String>, Query, description = "mission files: px4 (default), ardupilot or generic")),
+    responses(
+        (status = 200, description = "The new path and what changed", content(
+            (ReplanResult = "application/json"),
+            (Object = "application/geo+json"),
+        )),
+        (status = 400, description = "Malformed JSON or unknown format", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "plan_id names no held job", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body over the limit", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Body not application/json", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid values, a position in terrain or off the corridor, or an obstacle that closes the corridor (its pointer names it)", body = Problem, content_type = "application/problem+json"),
+        (status = 429, description = "Queue full; see Retry-After", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u64, description = "Seconds to wait"))),
+        (status = 503, description = "Shutting down", body = Problem, content_type = "application/problem+json"),
+    ),
+    security((), ("bearer" = []))
+)]
+pub async fn post_replan(
+    State(app): State<AppState>,
+    format: ResultFormat,
+    MissionQuery(mission): MissionQuery,
+    ApiJson(request): ApiJson<ReplanRequest>,
+) -> Result<Response, ApiError> {
+    let held = match &request.plan_id {
+        None => None,
+        Some(text) => {
+            let id = uuid::Uuid::parse_str(text).map_err(|_| {
+                ApiError::Invalid(vec![FieldError::new("/plan_id", "not a job id (a UUID)")])
+            })?;
+            let job = app
+                .jobs
+                .get(id)
+                .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
+            Some(job.result.ok_or(ApiError::NotReady(job.status))?)
+        }
+    };
+    let limits = app.limits;
+    let result: ReplanResult = app
+        .jobs
+        .run(move |control| {
+            let r = replan(&request, &limits, control, held.as_deref());
+            if let Ok(r) = &r {
+                record_timings("replan", &r.plan.timings_ms);
+            }
+            r
+        })
+        .await?;
+    render(&result, format, &mission)
+}

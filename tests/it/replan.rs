@@ -1,0 +1,234 @@
+//! Replanning in flight (issue 8), on the built-in example.
+
+use std::sync::OnceLock;
+
+use fm2cover::control::Control;
+use fm2cover::plan::{plan, PlanError, PlanResult};
+use fm2cover::replan::{replan, NewObstacle, PositionSpec, ReplanRequest};
+use fm2cover::request::Limits;
+
+fn planned() -> &'static PlanResult {
+    static PLAN: OnceLock<PlanResult> = OnceLock::new();
+    PLAN.get_or_init(|| {
+        plan(
+            &fm2cover::examples::paper(),
+            &Limits::default(),
+            &Control::new(),
+        )
+        .unwrap()
+    })
+}
+
+/// A replan of the example from the old path's point at `at` (a fraction of it).
+fn request(at: f64, obstacles: Vec<NewObstacle>) -> ReplanRequest {
+    let r = planned();
+    let ex = fm2cover::examples::paper();
+    let p = r.path[(at * r.path.len() as f64) as usize];
+    ReplanRequest {
+        map: ex.map,
+        area: ex.area,
+        params: ex.params,
+        alpha_deg: r.alpha_deg,
+        position: PositionSpec::Local(p),
+        progress_m: None,
+        obstacles,
+        plan_id: None,
+        clearance_m: None,
+        max_offset_m: None,
+    }
+}
+
+/// A square tower of half-width `half` centred on the old path's point at `at`,
+/// `height` metres above the ground there.
+fn tower(at: f64, half: f64, height: f64) -> NewObstacle {
+    let r = planned();
+    let p = r.path[(at * r.path.len() as f64) as usize];
+    NewObstacle {
+        polygon: vec![
+            [p[0] - half, p[1] - half],
+            [p[0] + half, p[1] - half],
+            [p[0] + half, p[1] + half],
+            [p[0] - half, p[1] + half],
+        ],
+        top_m: p[2] + height,
+        expires_at: None,
+    }
+}
+
+/// Distance from a point to an axis-aligned box [lo, hi].
+fn to_box(p: [f64; 3], lo: [f64; 3], hi: [f64; 3]) -> f64 {
+    (0..3)
+        .map(|d| (lo[d] - p[d]).max(0.0).max(p[d] - hi[d]).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (0..3).map(|d| (a[d] - b[d]).powi(2)).sum::<f64>().sqrt()
+}
+
+#[test]
+fn an_obstacle_on_the_path_is_avoided_with_a_cell_of_clearance_and_the_old_path_rejoined() {
+    let old = planned();
+    let o = tower(0.5, 15.0, 60.0);
+    let req = request(0.4, vec![o.clone()]);
+    let r = replan(&req, &Limits::default(), &Control::new(), Some(old)).expect("replans");
+    let start = match req.position {
+        PositionSpec::Local(p) => p,
+        _ => unreachable!(),
+    };
+    assert_eq!(r.plan.path[0], start, "starts at the UAV");
+    assert_eq!(r.plan.path.last(), old.path.last(), "ends at the goal");
+    // Clearance ≥ one cell (10 m) from the tower, whose base is the ground.
+    let (lo, hi) = (o.polygon[0], o.polygon[2]);
+    let lo3 = [lo[0], lo[1], -1e9];
+    let hi3 = [hi[0], hi[1], o.top_m];
+    let clearance = r
+        .plan
+        .path
+        .iter()
+        .map(|p| to_box(*p, lo3, hi3))
+        .fold(f64::INFINITY, f64::min);
+    assert!(clearance >= 10.0 - 1e-6, "clearance {clearance:.2} m");
+    // The old path went through it.
+    let old_clearance = old
+        .path
+        .iter()
+        .map(|p| to_box(*p, lo3, hi3))
+        .fold(f64::INFINITY, f64::min);
+    assert_eq!(old_clearance, 0.0);
+    // The new path leaves the old one before the tower and rejoins it after: its tail is the old tail.
+    let c = &r.changes;
+    let (leave, rejoin) = (
+        c.leaves_old_at.expect("leaves"),
+        c.rejoins_old_at.expect("rejoins"),
+    );
+    assert!(c.rejoin_progress_m > c.progress_m);
+    let tail = 200;
+    assert_eq!(
+        r.plan.path[r.plan.path.len() - tail..],
+        old.path[old.path.len() - tail..]
+    );
+    let index_of = |q: [f64; 3]| {
+        old.path
+            .iter()
+            .map(|p| dist(*p, q))
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap()
+            .0
+    };
+    let centre = (0.5 * old.path.len() as f64) as usize;
+    assert!(
+        index_of(leave) < centre && index_of(rejoin) > centre,
+        "leaves {leave:?}, rejoins {rejoin:?}"
+    );
+    assert!(c.added_length_m > 0.0, "{c:?}");
+    assert!(c.reused_plan && c.local_fm2_cells > 0);
+    let problem = fm2cover::examples::paper()
+        .parse(&Limits::default())
+        .unwrap();
+    assert!(r.plan.path.iter().all(|p| problem.map.is_free_point(*p)));
+}
+
+#[test]
+fn without_the_held_plan_the_old_path_is_recomputed_with_the_same_outcome() {
+    let old = planned();
+    let req = request(0.4, vec![tower(0.5, 15.0, 60.0)]);
+    let held = replan(&req, &Limits::default(), &Control::new(), Some(old)).unwrap();
+    let fresh = replan(&req, &Limits::default(), &Control::new(), None).unwrap();
+    assert!(!fresh.changes.reused_plan);
+    let end = |r: &fm2cover::replan::ReplanResult| *r.plan.path.last().unwrap();
+    assert!(dist(end(&held), end(&fresh)) < 1e-9);
+    assert!(
+        (held.plan.path_length_m - fresh.plan.path_length_m).abs() < 0.05 * held.plan.path_length_m
+    );
+}
+
+#[test]
+fn an_obstacle_off_the_path_leaves_the_path_unchanged_within_a_cell() {
+    let old = planned();
+    // Far from every band: the map's north-west corner.
+    let o = NewObstacle {
+        polygon: vec![[20.0, 800.0], [60.0, 800.0], [60.0, 840.0], [20.0, 840.0]],
+        top_m: 500.0,
+        expires_at: None,
+    };
+    let req = request(0.3, vec![o]);
+    let r = replan(&req, &Limits::default(), &Control::new(), Some(old)).unwrap();
+    assert_eq!(r.changes.rejoin_progress_m, r.changes.progress_m);
+    assert!(r.changes.leaves_old_at.is_none(), "{:?}", r.changes);
+    for p in &r.plan.path {
+        let d = old
+            .path
+            .iter()
+            .map(|q| dist(*p, *q))
+            .fold(f64::INFINITY, f64::min);
+        assert!(d <= 10.0, "{p:?} is {d:.2} m from the old path");
+    }
+    assert_eq!(r.plan.path.last(), old.path.last());
+}
+
+#[test]
+fn a_wall_across_the_corridor_is_a_422_naming_the_obstacle() {
+    let old = planned();
+    let r = old;
+    let p = r.path[(0.6 * r.path.len() as f64) as usize];
+    let wall = NewObstacle {
+        polygon: vec![
+            [p[0] - 5.0, p[1] - 60.0],
+            [p[0] + 5.0, p[1] - 60.0],
+            [p[0] + 5.0, p[1] + 60.0],
+            [p[0] - 5.0, p[1] + 60.0],
+        ],
+        top_m: 10_000.0,
+        expires_at: None,
+    };
+    let harmless = NewObstacle {
+        polygon: vec![[20.0, 800.0], [60.0, 800.0], [60.0, 840.0]],
+        top_m: 500.0,
+        expires_at: None,
+    };
+    let req = request(0.4, vec![harmless, wall]);
+    match replan(&req, &Limits::default(), &Control::new(), Some(old)) {
+        Err(PlanError::Infeasible { pointer, message }) => {
+            assert_eq!(pointer, "/obstacles/1", "{message}");
+            assert!(message.contains("closes the corridor"), "{message}");
+        }
+        other => panic!("expected a closed corridor, got {other:?}"),
+    }
+}
+
+#[test]
+fn bad_positions_and_expired_obstacles() {
+    let old = planned();
+    // Inside the ground.
+    let mut req = request(0.4, vec![]);
+    if let PositionSpec::Local(ref mut p) = req.position {
+        p[2] -= 30.0;
+    }
+    match replan(&req, &Limits::default(), &Control::new(), Some(old)) {
+        Err(PlanError::Invalid(e)) => assert_eq!(e.0[0].pointer, "/position"),
+        other => panic!("{other:?}"),
+    }
+    // Off the corridor: 60 m sideways.
+    let mut req = request(0.4, vec![]);
+    req.max_offset_m = Some(5.0);
+    req.progress_m = Some(100.0);
+    match replan(&req, &Limits::default(), &Control::new(), Some(old)) {
+        Err(PlanError::Invalid(e)) => assert_eq!(e.0[0].pointer, "/position"),
+        other => panic!("{other:?}"),
+    }
+    // An expired tower changes nothing.
+    let mut o = tower(0.5, 15.0, 60.0);
+    o.expires_at = Some("2001-01-01T00:00:00Z".into());
+    let r = replan(
+        &request(0.4, vec![o]),
+        &Limits::default(),
+        &Control::new(),
+        Some(old),
+    )
+    .unwrap();
+    assert_eq!(r.changes.obstacles_used, 0);
+    assert!(r.changes.leaves_old_at.is_none());
+}
