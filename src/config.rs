@@ -76,6 +76,10 @@ pub struct Config {
     /// Longest run of one plan; past it the plan is cancelled and fails.
     #[arg(long, env = "FM2COVER_JOB_TIME_LIMIT", default_value = "10m", value_parser = parse_duration)]
     pub job_time_limit: Duration,
+    /// This replica's id, named in every job and in the X-Fm2cover-Replica header
+    /// (default: the host name, else a random id); 1–63 of `A-Z a-z 0-9 . _ -`.
+    #[arg(long, env = "FM2COVER_REPLICA_ID", value_parser = parse_replica_id)]
+    pub replica_id: Option<String>,
 }
 
 impl Default for Config {
@@ -95,6 +99,7 @@ impl Default for Config {
             log_format: LogFormat::Text,
             shutdown_grace: Duration::from_secs(30),
             job_time_limit: Duration::from_secs(10 * 60),
+            replica_id: None,
         }
     }
 }
@@ -108,6 +113,17 @@ impl Config {
         }
     }
 
+    /// The replica id: the configured one, else the host name (a pod's name in
+    /// Kubernetes, the container id in Docker), else a random id. Jobs live in the
+    /// memory of one replica; the id lets a client or a load balancer tell which.
+    /// Call it once: the random fallback differs at every call.
+    pub fn replica(&self) -> String {
+        self.replica_id
+            .clone()
+            .or_else(host_name)
+            .unwrap_or_else(|| uuid::Uuid::new_v4().simple().to_string()[..12].to_string())
+    }
+
     /// The request limits the planner enforces.
     pub fn limits(&self) -> crate::request::Limits {
         crate::request::Limits {
@@ -117,6 +133,31 @@ impl Config {
             ..crate::request::Limits::default()
         }
     }
+}
+
+/// A replica id: 1–63 ASCII letters, digits, `.`, `_` or `-`, so that it is a
+/// valid header value and a DNS label or pod name fits.
+pub fn parse_replica_id(text: &str) -> Result<String, String> {
+    let ok = (1..=63).contains(&text.len())
+        && text
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'.' | b'_' | b'-'));
+    if ok {
+        Ok(text.to_string())
+    } else {
+        Err(format!(
+            "{text:?} is not a replica id (1 to 63 of A-Z a-z 0-9 . _ -)"
+        ))
+    }
+}
+
+/// The host's name, when it is a valid replica id.
+fn host_name() -> Option<String> {
+    ["/proc/sys/kernel/hostname", "/etc/hostname"]
+        .iter()
+        .find_map(|p| std::fs::read_to_string(p).ok())
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .and_then(|name| parse_replica_id(name.trim()).ok())
 }
 
 /// A duration: whole seconds (`90`) or a number with a unit `ms`, `s`, `m`, `h`.
@@ -187,6 +228,18 @@ mod tests {
         assert_eq!(c.log_format, LogFormat::Json);
         assert_eq!(c.job_ttl, Duration::from_secs(120));
         assert!(Cli::try_parse_from(["fm2cover", "--workers", "0"]).is_err());
+    }
+
+    #[test]
+    fn a_replica_id_is_configured_or_made_up_valid() {
+        let cli = Cli::try_parse_from(["fm2cover", "--replica-id", "fm2cover-7d9f-x2"]).unwrap();
+        assert_eq!(cli.config.replica(), "fm2cover-7d9f-x2");
+        for bad in ["", "a b", "é", "x\r\nSet-Cookie: a=b", &"a".repeat(64)] {
+            assert!(parse_replica_id(bad).is_err(), "{bad:?}");
+        }
+        // Unset: the host name or a random id, both valid header values.
+        let made = Config::default().replica();
+        assert_eq!(parse_replica_id(&made), Ok(made.clone()));
     }
 
     #[test]

@@ -25,6 +25,9 @@ pub struct JobAccepted {
     /// `queued`.
     #[schema(value_type = JobStatus)]
     pub status: String,
+    /// The replica that holds the job (also in the X-Fm2cover-Replica header):
+    /// jobs live in its memory, so follow-up requests must reach it.
+    pub replica: String,
 }
 
 /// A job's state.
@@ -52,10 +55,13 @@ pub struct JobView {
     /// Where the result is, once the job has succeeded.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub result: Option<String>,
+    /// The replica that holds the job.
+    pub replica: String,
 }
 
-impl From<JobSnapshot> for JobView {
-    fn from(s: JobSnapshot) -> Self {
+impl JobView {
+    /// The view of `s`, held by `replica`.
+    fn new(s: JobSnapshot, replica: &str) -> Self {
         Self {
             id: s.id,
             status: s.status,
@@ -66,6 +72,7 @@ impl From<JobSnapshot> for JobView {
             started_at: s.started_at.map(rfc3339),
             finished_at: s.finished_at.map(rfc3339),
             result: (s.status == JobStatus::Succeeded).then(|| format!("/v1/jobs/{}/result", s.id)),
+            replica: replica.to_string(),
         }
     }
 }
@@ -119,6 +126,7 @@ pub async fn submit_job(
         Json(JobAccepted {
             id: snapshot.id,
             status: snapshot.status.as_str().into(),
+            replica: app.replica.to_string(),
         }),
     )
         .into_response())
@@ -143,7 +151,7 @@ pub async fn job_status(
         .jobs
         .get(id)
         .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
-    Ok(Json(s.into()))
+    Ok(Json(JobView::new(s, &app.replica)))
 }
 
 /// A succeeded job's result: JSON (default) or GeoJSON (`?format=geojson` or
@@ -209,5 +217,5 @@ pub async fn cancel_job(
     } else {
         StatusCode::OK
     };
-    Ok((status, Json(JobView::from(s))).into_response())
+    Ok((status, Json(JobView::new(s, &app.replica))).into_response())
 }

@@ -58,7 +58,15 @@ pub struct AppState {
     pub body_limit: usize,
     /// Set when shutdown begins (readiness answers 503).
     pub shutting_down: Arc<AtomicBool>,
+    /// This replica's id: jobs live in its memory only (see [`REPLICA_HEADER`]).
+    pub replica: Arc<str>,
 }
+
+/// The response header that names the replica which answered. A job lives in the
+/// memory of the replica that took it, so a load balancer must route
+/// `/v1/jobs/{id}` back there (session affinity); this header and the jobs'
+/// `replica` field show whether it did.
+pub const REPLICA_HEADER: &str = "x-fm2cover-replica";
 
 /// The /v1 routes and their OpenAPI paths, from one `routes!` list per path.
 fn v1_routes() -> OpenApiRouter<AppState> {
@@ -97,12 +105,23 @@ pub fn app(config: &Config, state: AppState) -> anyhow::Result<Router> {
         .merge(v1)
         .merge(open_routes())
         .split_for_parts();
+    let replica = HeaderValue::from_str(&state.replica)
+        .with_context(|| format!("replica id {:?}", state.replica))?;
     let router = router
         .with_state(state)
         .merge(SwaggerUi::new("/docs").url("/openapi.json", spec))
         .fallback(|| async { ApiError::NotFound("no such route".into()) })
         .method_not_allowed_fallback(|| async { ApiError::MethodNotAllowed })
         .layer(middleware::from_fn(telemetry::track))
+        .layer(middleware::map_response(move |mut response: Response| {
+            let replica = replica.clone();
+            async move {
+                response
+                    .headers_mut()
+                    .insert(HeaderName::from_static(REPLICA_HEADER), replica);
+                response
+            }
+        }))
         .layer(DefaultBodyLimit::max(config.body_limit));
     let router = match cors(&config.cors_origins)? {
         Some(cors) => router.layer(cors),
@@ -160,6 +179,7 @@ fn cors(origins: &[String]) -> anyhow::Result<Option<CorsLayer>> {
                 header::LOCATION,
                 header::RETRY_AFTER,
                 HeaderName::from_static("x-request-id"),
+                HeaderName::from_static(REPLICA_HEADER),
             ]),
     ))
 }
@@ -194,6 +214,7 @@ impl Service {
                 .map(Arc::from),
             body_limit: config.body_limit,
             shutting_down: Arc::new(AtomicBool::new(false)),
+            replica: Arc::from(config.replica()),
         };
         let router = app(config, state.clone())?;
         let listener = tokio::net::TcpListener::bind(config.addr)
@@ -227,7 +248,7 @@ impl Service {
             state,
             grace,
         } = self;
-        tracing::info!(addr = %listener.local_addr()?, workers = state.jobs.pool().workers(), "serving");
+        tracing::info!(addr = %listener.local_addr()?, workers = state.jobs.pool().workers(), replica = %state.replica, "serving");
         let drain = async move {
             shutdown.await;
             state.shutting_down.store(true, Ordering::SeqCst);

@@ -10,7 +10,7 @@ use super::error::Problem;
 #[openapi(
     info(
         title = "fm2cover",
-        description = "UAV coverage missions: the zigzag band angle by Differential Evolution, a smooth terrain-following 3D path by Fast Marching Square. Errors are RFC 9457 problem documents (application/problem+json). When the service is started with a token, every /v1 route needs `Authorization: Bearer <token>`.",
+        description = "UAV coverage missions: the zigzag band angle by Differential Evolution, a smooth terrain-following 3D path by Fast Marching Square. Errors are RFC 9457 problem documents (application/problem+json). When the service is started with a token, every /v1 route needs `Authorization: Bearer <token>`. Every response names the replica that answered in `X-Fm2cover-Replica`; a job lives in the memory of the replica that took it (its `replica` field), so a load balancer must send `/v1/jobs/{id}` back there, for example by session affinity.",
         license(name = "MIT OR Apache-2.0"),
     ),
     components(schemas(Problem, crate::request::FieldError)),

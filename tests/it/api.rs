@@ -1027,3 +1027,39 @@ async fn shutdown_turns_readiness_off_refuses_new_plans_and_lets_running_ones_fi
         .expect("the server stops")
         .unwrap();
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_response_and_every_job_names_the_replica_that_holds_it() {
+    let app = spawn_app_with(Config {
+        replica_id: Some("fm2cover-a".into()),
+        ..Config::default()
+    })
+    .await;
+    let replica = |r: &reqwest::Response| {
+        r.headers()
+            .get("x-fm2cover-replica")
+            .map(|v| v.to_str().unwrap().to_string())
+    };
+    let r = app.post_json("/v1/jobs", &example()).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    assert_eq!(replica(&r).as_deref(), Some("fm2cover-a"));
+    let accepted: Value = r.json().await.unwrap();
+    assert_eq!(accepted["replica"], "fm2cover-a");
+    let id = accepted["id"].as_str().unwrap();
+    let (done, seen) = app.wait(id).await;
+    assert_eq!(done["status"], "succeeded", "{done}");
+    assert!(
+        seen.iter().all(|v| v["replica"] == "fm2cover-a"),
+        "{seen:?}"
+    );
+    // A job another replica took is unknown here, and the answer says who answered.
+    let r = app.get(&format!("/v1/jobs/{}", uuid::Uuid::new_v4())).await;
+    assert_eq!(replica(&r).as_deref(), Some("fm2cover-a"));
+    problem(r, 404, "job-not-found").await;
+    for path in ["/healthz", "/readyz", &format!("/v1/jobs/{id}/result")] {
+        let r = app.get(path).await;
+        assert_eq!(r.status(), StatusCode::OK, "{path}");
+        assert_eq!(replica(&r).as_deref(), Some("fm2cover-a"), "{path}");
+    }
+    app.stop().await.unwrap();
+}
