@@ -3,5 +3,6 @@
 mod api;
 mod cli;
 mod de_sweep;
+mod dockerfile;
 mod exports;
 mod planner;
