@@ -6,3 +6,4 @@ mod de_sweep;
 mod dockerfile;
 mod exports;
 mod planner;
+mod readme;
