@@ -3,6 +3,8 @@
 mod api;
 mod cli;
 mod de_sweep;
+mod dockerfile;
 mod exports;
 mod planner;
+mod readme;
 mod replan;
