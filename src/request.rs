@@ -679,6 +679,23 @@ impl PlanRequest {
     }
 }
 
+impl MapSpec {
+    /// Check the map alone and build it, as [`PlanRequest::parse`] does (errors point
+    /// under `/map`): for showing a request's terrain before its area and settings
+    /// are complete.
+    pub fn parse(&self, limits: &Limits) -> Result<Map, InvalidRequest> {
+        let mut errors = Vec::new();
+        match parse_map(self, limits, &mut errors) {
+            Some(map) if errors.is_empty() => Ok(map),
+            _ if errors.is_empty() => Err(InvalidRequest(vec![FieldError::new(
+                "/map",
+                "the map cannot be built",
+            )])),
+            _ => Err(InvalidRequest(errors)),
+        }
+    }
+}
+
 fn area_pointer(area: &AreaSpec, n: usize) -> String {
     if area.polygon.is_some() {
         format!("/area/polygon/{n}")

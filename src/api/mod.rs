@@ -18,6 +18,8 @@ pub mod meta;
 pub mod openapi;
 pub mod plans;
 pub mod telemetry;
+pub mod terrain;
+pub mod viewer;
 
 use std::future::Future;
 use std::net::SocketAddr;
@@ -69,6 +71,7 @@ fn v1_routes() -> OpenApiRouter<AppState> {
         .routes(routes!(plans::post_plan))
         .routes(routes!(plans::post_zigzag))
         .routes(routes!(meta::example))
+        .routes(routes!(terrain::post_terrain))
 }
 
 /// Health, readiness and metrics: never behind the token.
@@ -100,6 +103,7 @@ pub fn app(config: &Config, state: AppState) -> anyhow::Result<Router> {
     let router = router
         .with_state(state)
         .merge(SwaggerUi::new("/docs").url("/openapi.json", spec))
+        .merge(viewer::routes())
         .fallback(|| async { ApiError::NotFound("no such route".into()) })
         .method_not_allowed_fallback(|| async { ApiError::MethodNotAllowed })
         .layer(middleware::from_fn(telemetry::track))

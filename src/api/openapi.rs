@@ -19,6 +19,7 @@ use super::error::Problem;
         (name = "plans", description = "Plans answered when done"),
         (name = "jobs", description = "Plans queued as jobs: follow, fetch, cancel"),
         (name = "examples", description = "Ready request bodies"),
+        (name = "terrain", description = "A map's terrain grid and the ground under points, for drawing"),
         (name = "operations", description = "Liveness, readiness, metrics"),
     )
 )]

@@ -12,20 +12,20 @@ use serde_json::{json, Value};
 use tokio::sync::oneshot;
 
 /// A running service and a client for it.
-struct TestApp {
+pub(crate) struct TestApp {
     addr: SocketAddr,
-    client: reqwest::Client,
+    pub(crate) client: reqwest::Client,
     stop: Option<oneshot::Sender<()>>,
     server: tokio::task::JoinHandle<std::io::Result<()>>,
 }
 
 /// The service with default settings.
-async fn spawn_app() -> TestApp {
+pub(crate) async fn spawn_app() -> TestApp {
     spawn_app_with(Config::default()).await
 }
 
 /// The service with `config`, bound to 127.0.0.1 on a free port.
-async fn spawn_app_with(mut config: Config) -> TestApp {
+pub(crate) async fn spawn_app_with(mut config: Config) -> TestApp {
     config.addr = SocketAddr::from(([127, 0, 0, 1], 0));
     let service = Service::bind(&config).await.expect("the service binds");
     let addr = service.local_addr();
@@ -45,19 +45,19 @@ async fn spawn_app_with(mut config: Config) -> TestApp {
 }
 
 impl TestApp {
-    fn url(&self, path: &str) -> String {
+    pub(crate) fn url(&self, path: &str) -> String {
         format!("http://{}{path}", self.addr)
     }
 
-    async fn get(&self, path: &str) -> reqwest::Response {
+    pub(crate) async fn get(&self, path: &str) -> reqwest::Response {
         self.client.get(self.url(path)).send().await.unwrap()
     }
 
-    async fn post_json(&self, path: &str, body: &Value) -> reqwest::Response {
+    pub(crate) async fn post_json(&self, path: &str, body: &Value) -> reqwest::Response {
         self.post_text(path, &body.to_string()).await
     }
 
-    async fn post_text(&self, path: &str, body: &str) -> reqwest::Response {
+    pub(crate) async fn post_text(&self, path: &str, body: &str) -> reqwest::Response {
         self.client
             .post(self.url(path))
             .header(CONTENT_TYPE, "application/json")
@@ -97,7 +97,7 @@ impl TestApp {
     }
 
     /// Ask the service to shut down and wait for it to exit.
-    async fn stop(mut self) -> std::io::Result<()> {
+    pub(crate) async fn stop(mut self) -> std::io::Result<()> {
         if let Some(s) = self.stop.take() {
             let _ = s.send(());
         }
@@ -106,7 +106,7 @@ impl TestApp {
 }
 
 /// The built-in example as a JSON value.
-fn example() -> Value {
+pub(crate) fn example() -> Value {
     serde_json::to_value(fm2cover::examples::paper()).unwrap()
 }
 
@@ -131,7 +131,7 @@ fn grid_request() -> Value {
 }
 
 /// Check a problem document and return it.
-async fn problem(r: reqwest::Response, status: u16, kind: &str) -> Value {
+pub(crate) async fn problem(r: reqwest::Response, status: u16, kind: &str) -> Value {
     assert_eq!(r.status().as_u16(), status);
     assert_eq!(
         r.headers()[CONTENT_TYPE].to_str().unwrap(),

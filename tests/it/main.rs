@@ -5,3 +5,4 @@ mod cli;
 mod de_sweep;
 mod exports;
 mod planner;
+mod viewer;
