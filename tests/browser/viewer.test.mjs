@@ -1,0 +1,253 @@
+// The viewer in a real browser: start the service, load the page in Debian's
+// headless chromium (through playwright-core), plan the built-in example, and check
+// what the page draws and shows against the API's own answer.
+//
+//   node tests/browser/viewer.test.mjs
+//
+// FM2COVER_BIN: the service binary (default: $CARGO_TARGET_DIR or target, then
+// debug/fm2cover, then release/fm2cover). CHROMIUM: the browser (/usr/bin/chromium).
+// BROWSER_OUT: where screenshots go (target/browser). Ends with a PASS or FAIL line;
+// the exit status is 0 only on PASS.
+
+import { spawn } from 'node:child_process';
+import { existsSync, mkdirSync, mkdtempSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { dirname, join, resolve } from 'node:path';
+import { createInterface } from 'node:readline';
+import { fileURLToPath } from 'node:url';
+import { chromium } from 'playwright-core';
+
+const started = Date.now();
+const root = resolve(dirname(fileURLToPath(import.meta.url)), '..', '..');
+const out = resolve(process.env.BROWSER_OUT || join(root, 'target', 'browser'));
+const TIMEOUT_MS = 60_000;
+
+function findBinary() {
+  if (process.env.FM2COVER_BIN) return resolve(process.env.FM2COVER_BIN);
+  const targets = [process.env.CARGO_TARGET_DIR, join(root, 'target')].filter(Boolean);
+  for (const t of targets) {
+    for (const profile of ['debug', 'release']) {
+      const candidate = resolve(root, t, profile, 'fm2cover');
+      if (existsSync(candidate)) return candidate;
+    }
+  }
+  throw new Error('no fm2cover binary: run `cargo build` (or set FM2COVER_BIN)');
+}
+
+/** Start the service on a free port; resolves with its base URL once it logs `serving`. */
+function startService(bin) {
+  const child = spawn(bin, ['serve', '--addr', '127.0.0.1:0', '--log-format', 'json'], {
+    env: { ...process.env, RUST_LOG: 'info' },
+    stdio: ['ignore', 'ignore', 'pipe'],
+  });
+  const log = [];
+  const ready = new Promise((ok, fail) => {
+    const timer = setTimeout(() => fail(new Error(`the service did not start:\n${log.join('\n')}`)), 20_000);
+    child.on('exit', (code) => fail(new Error(`the service exited (${code}):\n${log.join('\n')}`)));
+    createInterface({ input: child.stderr }).on('line', (line) => {
+      log.push(line);
+      if (log.length > 200) log.shift();
+      let entry;
+      try { entry = JSON.parse(line); } catch { return; }
+      const addr = entry.fields && entry.fields.addr;
+      if (entry.fields && entry.fields.message === 'serving' && addr) {
+        clearTimeout(timer);
+        ok(`http://${addr}`);
+      }
+    });
+  });
+  return { child, ready, log };
+}
+
+async function stopService(child) {
+  if (child.exitCode !== null) return child.exitCode;
+  const exited = new Promise((ok) => child.once('exit', (code, signal) => ok(code ?? signal)));
+  child.kill('SIGTERM');
+  const timer = setTimeout(() => child.kill('SIGKILL'), 10_000);
+  const code = await exited;
+  clearTimeout(timer);
+  return code;
+}
+
+const checks = [];
+function check(ok, what, detail = '') {
+  checks.push({ ok: !!ok, what });
+  console.log(`${ok ? 'ok  ' : 'FAIL'} ${what}${detail ? ` (${detail})` : ''}`);
+  if (!ok) throw new Error(`check failed: ${what}${detail ? ` (${detail})` : ''}`);
+}
+
+/** Pixels of a canvas, counted in the page: all drawn ones, and those near a colour. */
+async function countPixels(page, id, colour, tolerance = 40) {
+  return page.evaluate(([id, colour, tolerance]) => {
+    // Read a copy: reading the page's own canvases back would make chromium warn.
+    const source = document.getElementById(id);
+    const c = document.createElement('canvas');
+    c.width = source.width;
+    c.height = source.height;
+    const ctx = c.getContext('2d', { willReadFrequently: true });
+    ctx.drawImage(source, 0, 0);
+    const data = ctx.getImageData(0, 0, c.width, c.height).data;
+    let drawn = 0, near = 0;
+    for (let i = 0; i < data.length; i += 4) {
+      if (data[i + 3] === 0) continue;
+      drawn++;
+      if (colour && Math.abs(data[i] - colour[0]) + Math.abs(data[i + 1] - colour[1]) + Math.abs(data[i + 2] - colour[2]) <= tolerance) near++;
+    }
+    return { drawn, near, total: c.width * c.height };
+  }, [id, colour, tolerance]);
+}
+
+async function main() {
+  mkdirSync(out, { recursive: true });
+  const bin = findBinary();
+  console.log(`service: ${bin}`);
+  const service = startService(bin);
+  const profile = mkdtempSync(join(tmpdir(), 'fm2cover-chromium-'));
+  let context;
+  try {
+    const base = await service.ready;
+    console.log(`listening: ${base}`);
+    context = await chromium.launchPersistentContext(profile, {
+      executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
+      headless: true,
+      args: [
+        '--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+        '--disable-background-networking', '--disable-component-update', '--disable-sync',
+      ],
+      viewport: { width: 1440, height: 900 },
+      deviceScaleFactor: 1,
+    });
+    const page = context.pages()[0] || (await context.newPage());
+    page.setDefaultTimeout(30_000);
+
+    // Everything the console or the network says that is wrong.
+    const problems = [];
+    page.on('console', (m) => { if (m.type() === 'error' || m.type() === 'warning') problems.push(`console ${m.type()}: ${m.text()}`); });
+    page.on('pageerror', (e) => problems.push(`page error: ${e.message}`));
+    page.on('requestfailed', (r) => problems.push(`request failed: ${r.url()} ${r.failure() && r.failure().errorText}`));
+    page.on('response', (r) => { if (r.status() >= 400) problems.push(`HTTP ${r.status()}: ${r.url()}`); });
+    const foreign = [];
+    page.on('request', (r) => { if (!r.url().startsWith(base) && !r.url().startsWith('data:')) foreign.push(r.url()); });
+
+    await page.goto(`${base}/`);
+    await page.waitForFunction(() => document.body.dataset.state === 'ready');
+    check(true, 'the page loads the example and its terrain');
+    const terrain = await countPixels(page, 'map-terrain');
+    check(terrain.drawn > 0.5 * terrain.total, 'the terrain is drawn on the map', `${terrain.drawn} of ${terrain.total} pixels`);
+    const form = await page.inputValue('#f-band');
+    check(form === '80', 'the form holds the example\'s band spacing', form);
+
+    await page.click('#plan');
+    await page.waitForFunction(() => ['done', 'error'].includes(document.body.dataset.state), null, { timeout: 45_000 });
+    const status = await page.textContent('#status');
+    check(await page.evaluate(() => document.body.dataset.state) === 'done', 'the plan succeeds in the page', status);
+
+    const jobId = await page.evaluate(() => document.body.dataset.jobId);
+    const result = await (await fetch(`${base}/v1/jobs/${jobId}/result`)).json();
+    check(Array.isArray(result.path) && result.path.length > 100, 'the API has the job\'s result', `${result.path.length} path points`);
+
+    // The path layer holds the path only: its drawn pixels are the path's.
+    const path = await countPixels(page, 'map-path');
+    const minPathPixels = 2000;
+    check(path.drawn > minPathPixels, 'the FM² path is drawn on the map', `${path.drawn} pixels`);
+    const pale = await countPixels(page, 'map-path', [255, 255, 191], 60);
+    check(pale.near > 500, 'the path is coloured by its height error (mostly on level: pale)', `${pale.near} pale pixels`);
+    const plan = await countPixels(page, 'map-plan');
+    check(plan.drawn > 1000, 'the area and the zigzag are drawn', `${plan.drawn} pixels`);
+
+    // The profile: path (red), ideal path (green, dashed), terrain (tan).
+    const profilePath = await countPixels(page, 'profile', [192, 57, 43], 60);
+    const profileIdeal = await countPixels(page, 'profile', [26, 127, 55], 60);
+    const profileTerrain = await countPixels(page, 'profile', [182, 156, 116], 24);
+    check(profilePath.near > 300, 'the profile draws the path', `${profilePath.near} pixels`);
+    check(profileIdeal.near > 150, 'the profile draws the ideal path', `${profileIdeal.near} pixels`);
+    check(profileTerrain.near > 5000, 'the profile draws the terrain', `${profileTerrain.near} pixels`);
+
+    // Table I: the numbers shown are the API's.
+    const table = await page.$$eval('#de-table tbody tr', (rows) => rows.map((r) => ({
+      row: r.dataset.row,
+      cells: Array.from(r.querySelectorAll('td')).map((td) => ({ col: td.dataset.col, value: td.dataset.value, text: td.textContent })),
+    })));
+    check(table.length === 4, 'Table I has best, worst, median and mean', table.map((r) => r.row).join(', '));
+    for (const { row, cells } of table) {
+      for (const { col, value, text } of cells) {
+        const expected = result.de[row][col];
+        check(Number(value) === expected && text === expected.toFixed(2),
+          `Table I ${row} ${col} is the API's`, `${text} vs ${expected}`);
+      }
+    }
+    const summary = await page.textContent('#summary');
+    check(summary.includes(result.alpha_deg.toFixed(2)) && summary.includes(result.cost_m.toFixed(1)),
+      'the summary shows α* and Ct', `α* ${result.alpha_deg.toFixed(2)}, Ct ${result.cost_m.toFixed(1)}`);
+
+    // Downloads point at the job's exports, which answer.
+    for (const format of ['geojson', 'qgc', 'wpl', 'kml']) {
+      const href = await page.getAttribute(`#dl-${format}`, 'href');
+      check(href === `/v1/jobs/${jobId}/result?format=${format}`, `the ${format} button links the export`, href);
+      const r = await fetch(`${base}${href}`);
+      check(r.status === 200 && (await r.text()).length > 100, `the ${format} export downloads`, `HTTP ${r.status}`);
+    }
+
+    // Hovering the profile marks the point on the map.
+    const box = await page.locator('#profile').boundingBox();
+    await page.mouse.move(box.x + box.width * 0.4, box.y + box.height * 0.4);
+    const marker = await page.evaluate(() => document.getElementById('profile').dataset.marker);
+    await page.mouse.move(0, 0);
+    check(marker !== undefined, 'hovering the profile picks a path point', `point ${marker}`);
+
+    check(problems.length === 0, 'the console and the network show no errors', problems.join('; '));
+    check(foreign.length === 0, 'the page loads nothing from elsewhere', foreign.join(', '));
+    await page.screenshot({ path: join(out, 'viewer.png'), fullPage: true });
+    console.log(`screenshot: ${join(out, 'viewer.png')}`);
+
+    // An invalid value: the job fails and the page says why, in words.
+    await page.fill('#f-band', '-5');
+    await page.click('#plan');
+    await page.waitForFunction(() => document.body.dataset.state === 'error');
+    const error = await page.textContent('#error');
+    check(error.includes('Band spacing') && !error.includes('/params/'), 'an invalid band spacing is explained in plain words', error.trim());
+    check(await page.getAttribute('#f-band', 'aria-invalid') === 'true', 'the band spacing field is marked');
+    await page.screenshot({ path: join(out, 'viewer-error.png'), fullPage: true });
+    check(problems.length === 0, 'a failed job leaves the console clean', problems.join('; '));
+
+    // Draw a new area with the mouse and plan it: the service plans what was drawn.
+    await page.fill('#f-band', '80');
+    await page.click('#draw-area');
+    const map = await page.locator('#map-wrap').boundingBox();
+    for (const [fx, fy] of [[0.3, 0.3], [0.72, 0.28], [0.7, 0.72], [0.32, 0.68]]) {
+      await page.mouse.click(map.x + map.width * fx, map.y + map.height * fy);
+    }
+    await page.keyboard.press('Enter');
+    const drawn = (await page.inputValue('#area-text')).trim().split('\n').map((l) => l.split(' ').map(Number));
+    check(drawn.length === 4, 'four clicks draw a four-vertex area', JSON.stringify(drawn));
+    await page.click('#plan');
+    await page.waitForFunction(() => ['done', 'error'].includes(document.body.dataset.state), null, { timeout: 45_000 });
+    check(await page.evaluate(() => document.body.dataset.state) === 'done', 'the drawn area is planned', await page.textContent('#status'));
+    const drawnJob = await page.evaluate(() => document.body.dataset.jobId);
+    const drawnResult = await (await fetch(`${base}/v1/jobs/${drawnJob}/result`)).json();
+    const same = drawnResult.area.length === 4 && drawnResult.area.every((p, i) => Math.abs(p[0] - drawn[i][0]) < 0.06 && Math.abs(p[1] - drawn[i][1]) < 0.06);
+    check(same, 'the planned area is the drawn one', JSON.stringify(drawnResult.area));
+    check(problems.length === 0, 'drawing and planning leave the console clean', problems.join('; '));
+  } finally {
+    if (context) await context.close().catch(() => {});
+    rmSync(profile, { recursive: true, force: true });
+    const code = await stopService(service.child);
+    console.log(`service stopped (${code})`);
+  }
+}
+
+const timer = setTimeout(() => {
+  console.log(`FAIL viewer browser test: over ${TIMEOUT_MS / 1000} s`);
+  process.exit(1);
+}, TIMEOUT_MS);
+
+main().then(() => {
+  clearTimeout(timer);
+  console.log(`PASS viewer browser test: ${checks.length} checks in ${((Date.now() - started) / 1000).toFixed(1)} s`);
+  process.exit(0);
+}, (e) => {
+  clearTimeout(timer);
+  console.log(e.stack || String(e));
+  console.log(`FAIL viewer browser test: ${e.message} (${((Date.now() - started) / 1000).toFixed(1)} s)`);
+  process.exit(1);
+});
