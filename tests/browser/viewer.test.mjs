@@ -21,9 +21,14 @@ const started = Date.now();
 const root = resolve(dirname(fileURLToPath(import.meta.url)), '..', '..');
 const out = resolve(process.env.BROWSER_OUT || join(root, 'target', 'browser'));
 const TIMEOUT_MS = 60_000;
+let serviceChild = null; // stopped on every way out, the time-out included
 
 function findBinary() {
-  if (process.env.FM2COVER_BIN) return resolve(process.env.FM2COVER_BIN);
+  if (process.env.FM2COVER_BIN) {
+    const bin = resolve(process.env.FM2COVER_BIN);
+    if (!existsSync(bin)) throw new Error(`FM2COVER_BIN=${bin} does not exist`);
+    return bin;
+  }
   const targets = [process.env.CARGO_TARGET_DIR, join(root, 'target')].filter(Boolean);
   for (const t of targets) {
     for (const profile of ['debug', 'release']) {
@@ -43,6 +48,7 @@ function startService(bin) {
   const log = [];
   const ready = new Promise((ok, fail) => {
     const timer = setTimeout(() => fail(new Error(`the service did not start:\n${log.join('\n')}`)), 20_000);
+    child.on('error', (e) => fail(new Error(`the service cannot start: ${e.message}`)));
     child.on('exit', (code) => fail(new Error(`the service exited (${code}):\n${log.join('\n')}`)));
     createInterface({ input: child.stderr }).on('line', (line) => {
       log.push(line);
@@ -60,7 +66,7 @@ function startService(bin) {
 }
 
 async function stopService(child) {
-  if (child.exitCode !== null) return child.exitCode;
+  if (child.pid === undefined || child.exitCode !== null) return child.exitCode;
   const exited = new Promise((ok) => child.once('exit', (code, signal) => ok(code ?? signal)));
   child.kill('SIGTERM');
   const timer = setTimeout(() => child.kill('SIGKILL'), 10_000);
@@ -102,6 +108,7 @@ async function main() {
   const bin = findBinary();
   console.log(`service: ${bin}`);
   const service = startService(bin);
+  serviceChild = service.child;
   const profile = mkdtempSync(join(tmpdir(), 'fm2cover-chromium-'));
   let context;
   try {
@@ -237,6 +244,7 @@ async function main() {
 }
 
 const timer = setTimeout(() => {
+  if (serviceChild && serviceChild.exitCode === null) serviceChild.kill('SIGKILL');
   console.log(`FAIL viewer browser test: over ${TIMEOUT_MS / 1000} s`);
   process.exit(1);
 }, TIMEOUT_MS);
@@ -248,6 +256,6 @@ main().then(() => {
 }, (e) => {
   clearTimeout(timer);
   console.log(e.stack || String(e));
-  console.log(`FAIL viewer browser test: ${e.message} (${((Date.now() - started) / 1000).toFixed(1)} s)`);
+  console.log(`FAIL viewer browser test: ${String(e.message).split('\n')[0]} (${((Date.now() - started) / 1000).toFixed(1)} s)`);
   process.exit(1);
 });
