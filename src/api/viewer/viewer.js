@@ -18,6 +18,7 @@
     drag: -1, // index of the vertex being dragged
     hover: null, // [x, y] under the pointer while drawing
     marker: null, // path point highlighted from the profile
+    profile: null, // the profile's scales, for hovering
     jobId: null,
     polling: null,
     result: null,
