@@ -19,6 +19,8 @@ pub mod openapi;
 pub mod plans;
 pub mod replan;
 pub mod telemetry;
+pub mod terrain;
+pub mod viewer;
 
 use std::future::Future;
 use std::net::SocketAddr;
@@ -79,6 +81,7 @@ fn v1_routes() -> OpenApiRouter<AppState> {
         .routes(routes!(plans::post_zigzag))
         .routes(routes!(replan::post_replan))
         .routes(routes!(meta::example))
+        .routes(routes!(terrain::post_terrain))
 }
 
 /// Health, readiness and metrics: never behind the token.
@@ -112,6 +115,7 @@ pub fn app(config: &Config, state: AppState) -> anyhow::Result<Router> {
     let router = router
         .with_state(state)
         .merge(SwaggerUi::new("/docs").url("/openapi.json", spec))
+        .merge(viewer::routes())
         .fallback(|| async { ApiError::NotFound("no such route".into()) })
         .method_not_allowed_fallback(|| async { ApiError::MethodNotAllowed })
         .layer(middleware::from_fn(telemetry::track))

@@ -8,3 +8,4 @@ mod exports;
 mod planner;
 mod readme;
 mod replan;
+mod viewer;
