@@ -196,11 +196,76 @@ fn fm2_and_plan(cr: &mut Criterion) {
     });
 }
 
+/// Replan from mid-mission with one new tower on the path ahead, beside a full FM²
+/// of the same request (issue 8's target: the replan at most a quarter of it).
+fn replan_mid_mission(cr: &mut Criterion) {
+    use fm2cover::replan::{replan, NewObstacle, PositionSpec, ReplanRequest};
+    let req = examples::paper();
+    let limits = Limits::default();
+    let old = plan::plan(&req, &limits, &Control::new()).unwrap();
+    let at = |f: f64| old.path[(f * old.path.len() as f64) as usize];
+    let (pos, mid) = (at(0.4), at(0.5));
+    let tower = NewObstacle {
+        polygon: vec![
+            [mid[0] - 15.0, mid[1] - 15.0],
+            [mid[0] + 15.0, mid[1] - 15.0],
+            [mid[0] + 15.0, mid[1] + 15.0],
+            [mid[0] - 15.0, mid[1] + 15.0],
+        ],
+        top_m: mid[2] + 60.0,
+        expires_at: None,
+    };
+    let rq = ReplanRequest {
+        map: req.map.clone(),
+        area: req.area.clone(),
+        params: req.params.clone(),
+        alpha_deg: old.alpha_deg,
+        position: PositionSpec::Local(pos),
+        progress_m: None,
+        obstacles: vec![tower],
+        plan_id: None,
+        clearance_m: None,
+        max_offset_m: None,
+    };
+    let check = replan(&rq, &limits, &Control::new(), Some(&old)).unwrap();
+    assert!(check.changes.added_length_m > 0.0 && check.changes.reused_plan);
+    assert_eq!(check.plan.path.last(), old.path.last());
+
+    let problem = req.parse(&limits).unwrap();
+    let p = &problem.params;
+    let settings = Fm2Settings {
+        flight_level_m: p.flight_level_m,
+        p1: p.p1,
+        p2: p.p2,
+        corridor_radius_m: p.corridor_radius_m,
+        w_max: p.w_max,
+        speed_floor: 1e-3,
+        max_cells: limits.max_fm2_cells,
+    };
+    let mut group = cr.benchmark_group("replan");
+    group.bench_function("full_fm2", |b| {
+        b.iter(|| {
+            fm2::plan_path(
+                &problem.map,
+                black_box(&old.zigzag),
+                &settings,
+                &Control::new(),
+            )
+            .unwrap()
+        })
+    });
+    group.bench_function("mid_mission_held_plan", |b| {
+        b.iter(|| replan(black_box(&rq), &limits, &Control::new(), Some(&old)).unwrap())
+    });
+    group.finish();
+}
+
 criterion_group!(
     benches,
     zigzag_cost,
     differential_evolution,
     fmm_3d,
-    fm2_and_plan
+    fm2_and_plan,
+    replan_mid_mission
 );
 criterion_main!(benches);

@@ -1079,6 +1079,8 @@ async fn replan_reuses_a_held_plan_and_names_an_obstacle_that_closes_the_corrido
         "job-not-found",
     )
     .await;
+    app.stop().await.unwrap();
+}
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn every_response_and_every_job_names_the_replica_that_holds_it() {
