@@ -10,7 +10,7 @@ use fm2cover::control::Control;
 use fm2cover::export::mission::{AltitudeFrame, Firmware, MissionOptions};
 use fm2cover::export::{self, ExportError};
 use fm2cover::plan::PlanResult;
-use fm2cover::request::{from_json, Limits, PlanRequest};
+use fm2cover::request::{read_request, Limits, PlanRequest};
 use fm2cover::{examples, plan};
 
 /// UAV coverage missions: zigzag band angle by Differential Evolution, a smooth
@@ -230,7 +230,7 @@ fn run_plan(
             return ExitCode::from(2);
         }
     };
-    let request: PlanRequest = match from_json(&body) {
+    let request: PlanRequest = match read_request(&body) {
         Ok(r) => r,
         Err(e) => {
             eprintln!("error: {e}");

@@ -79,8 +79,10 @@ impl Default for Limits {
     }
 }
 
-/// Read a request body: JSON syntax errors and type errors come back with the
-/// pointer of the field where reading stopped.
+/// Read a request body: [`ReadError::Syntax`] exactly when the body is not JSON
+/// (trailing characters included); any other error — a wrong type, an unknown
+/// field, an array of the wrong length — is [`ReadError::Type`] with the pointer of
+/// the field where reading stopped.
 ///
 /// JSON has no NaN or infinity, but some writers emit them anyway (Python's
 /// `json.dumps` writes `NaN`, `Infinity`, `-Infinity`), and a literal such as `1e999`
@@ -97,19 +99,84 @@ impl Default for Limits {
 /// }
 /// ```
 pub fn from_json<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, ReadError> {
-    let de = &mut serde_json::Deserializer::from_slice(body);
-    serde_path_to_error::deserialize(de).map_err(|e| {
+    let mut de = serde_json::Deserializer::from_slice(body);
+    let read = serde_path_to_error::deserialize(&mut de).map_err(|e| {
         let pointer = pointer_of(e.path());
-        let inner = e.into_inner();
-        let message = inner.to_string();
-        if inner.is_data() {
-            ReadError::Type(FieldError::new(pointer, message))
-        } else if let Some(bad) = non_finite::first_non_finite(body) {
-            ReadError::Type(bad)
-        } else {
-            ReadError::Syntax(message)
+        (pointer, e.into_inner().to_string())
+    });
+    // serde_json::from_slice would refuse trailing characters; reading through
+    // serde_path_to_error must ask for that check itself.
+    let read = read.and_then(|v| {
+        de.end()
+            .map(|()| v)
+            .map_err(|e| (String::new(), e.to_string()))
+    });
+    read.map_err(|(pointer, message)| {
+        // 400 exactly when the body is not JSON: an error in a body that is JSON
+        // (a wrong type, an unknown field, an array of the wrong length) is a value
+        // error at its pointer, whichever error serde met first.
+        // (serde_json skips the strings it ignores without checking their UTF-8.)
+        if let Err(e) = std::str::from_utf8(body) {
+            return ReadError::Syntax(format!("the body is not UTF-8: {e}"));
+        }
+        match serde_json::from_slice::<serde::de::IgnoredAny>(body) {
+            // (It also passes numbers such as 1e999 that overflow an f64.)
+            Ok(_) => ReadError::Type(
+                non_finite::first_non_finite(body)
+                    .unwrap_or_else(|| FieldError::new(pointer, message)),
+            ),
+            Err(syntax) => match non_finite::first_non_finite(body) {
+                Some(bad) => ReadError::Type(bad),
+                None => ReadError::Syntax(syntax.to_string()),
+            },
         }
     })
+}
+
+/// Check the grid sizes a body declares (`map.width`, `height`, `layers`) against
+/// `limits` before the body is read whole: a grid over the cell or column limit is
+/// refused (at `/map`) without allocating its elevation array.
+///
+/// The pass reads only those three numbers and skips everything else without
+/// building it. A body that it cannot read (malformed, or sizes of the wrong
+/// type) passes: [`from_json`] and [`PlanRequest::parse`] then give the precise error.
+///
+/// ```
+/// use fm2cover::request::{check_declared_sizes, Limits};
+/// let body = br#"{"map": {"width": 100000, "height": 100000, "layers": 40, "elevation_m": []}}"#;
+/// let errors = check_declared_sizes(body, &Limits::default()).unwrap_err();
+/// assert_eq!(errors[0].pointer, "/map");
+/// ```
+pub fn check_declared_sizes(body: &[u8], limits: &Limits) -> Result<(), Vec<FieldError>> {
+    #[derive(Deserialize)]
+    struct Outline {
+        map: Option<MapOutline>,
+    }
+    #[derive(Deserialize)]
+    struct MapOutline {
+        width: Option<u64>,
+        height: Option<u64>,
+        layers: Option<u64>,
+    }
+    let Ok(Outline {
+        map:
+            Some(MapOutline {
+                width: Some(w),
+                height: Some(h),
+                layers: Some(l),
+            }),
+    }) = serde_json::from_slice::<Outline>(body)
+    else {
+        return Ok(());
+    };
+    let mut errors = Vec::new();
+    let fits = (w as u128) * (h as u128) <= limits.max_columns as u128
+        && (w as u128) * (h as u128) * (l as u128) <= limits.max_cells as u128;
+    if fits || check_sizes(w, h, l, "/map", limits, &mut errors) {
+        Ok(())
+    } else {
+        Err(errors)
+    }
 }
 
 /// Finding the non-finite numbers of a body that is JSON but for them.
@@ -334,16 +401,75 @@ fn pointer_of(path: &serde_path_to_error::Path) -> String {
     out
 }
 
+/// Read a plan request body: [`from_json`], with the request itself also taken only
+/// as a JSON object (see [`object`]). Every entry point (the API, the command line)
+/// reads requests with this.
+pub fn read_request(body: &[u8]) -> Result<PlanRequest, ReadError> {
+    from_json::<object::Object<PlanRequest>>(body).map(|o| o.0)
+}
+
+/// Structs of the request are read from JSON objects only. serde's derive would also
+/// take an array of the fields in declaration order (`"params": [50]` as
+/// `band_spacing_m = 50`), which no client means and which would silently change
+/// meaning when a field is added: such an array is a type error at its pointer.
+pub mod object {
+    use std::fmt;
+    use std::marker::PhantomData;
+
+    use serde::de::{value::MapAccessDeserializer, MapAccess, Visitor};
+    use serde::{Deserialize, Deserializer};
+
+    /// A `T` read from a JSON object only.
+    pub struct Object<T>(pub T);
+
+    impl<'de, T: Deserialize<'de>> Deserialize<'de> for Object<T> {
+        fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+            struct OnlyMaps<T>(PhantomData<T>);
+            impl<'de, T: Deserialize<'de>> Visitor<'de> for OnlyMaps<T> {
+                type Value = T;
+                fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                    f.write_str("a JSON object")
+                }
+                fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<T, A::Error> {
+                    T::deserialize(MapAccessDeserializer::new(map))
+                }
+            }
+            d.deserialize_map(OnlyMaps(PhantomData)).map(Object)
+        }
+    }
+
+    /// For `deserialize_with` on a struct field.
+    pub fn object<'de, D: Deserializer<'de>, T: Deserialize<'de>>(d: D) -> Result<T, D::Error> {
+        Object::deserialize(d).map(|o| o.0)
+    }
+
+    /// For `deserialize_with` on an optional struct field (`null` is `None`).
+    pub fn optional_object<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+        d: D,
+    ) -> Result<Option<T>, D::Error> {
+        Option::<Object<T>>::deserialize(d).map(|o| o.map(|o| o.0))
+    }
+
+    /// For `deserialize_with` on a list of structs.
+    pub fn objects<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+        d: D,
+    ) -> Result<Vec<T>, D::Error> {
+        Vec::<Object<T>>::deserialize(d).map(|v| v.into_iter().map(|o| o.0).collect())
+    }
+}
+
 /// A plan request: the terrain, the area and the planner's settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PlanRequest {
     /// The terrain grid and obstacles.
+    #[serde(deserialize_with = "object::object")]
     pub map: MapSpec,
     /// The area to cover.
+    #[serde(deserialize_with = "object::object")]
     pub area: AreaSpec,
     /// Planner settings; every field optional, defaults are the paper's.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "object::object")]
     pub params: ParamsSpec,
 }
 
@@ -371,16 +497,28 @@ pub struct MapSpec {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub elevation_m: Option<Vec<f64>>,
     /// The built-in terrain generator instead of a grid.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "object::optional_object"
+    )]
     pub synthetic: Option<SyntheticTerrain>,
     /// A DEM as the text of an ESRI ASCII grid (cell size in metres) instead of a grid.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub esri_ascii: Option<String>,
     /// WGS84 position of the south-west corner (x = 0, y = 0); needed for GeoJSON and missions.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "object::optional_object"
+    )]
     pub origin: Option<GeoOrigin>,
     /// Polygons extruded from the ground to an absolute height `top_m`.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    #[serde(
+        default,
+        skip_serializing_if = "Vec::is_empty",
+        deserialize_with = "object::objects"
+    )]
     pub obstacles: Vec<Obstacle>,
 }
 
@@ -426,7 +564,11 @@ pub struct ParamsSpec {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub angle_range_deg: Option<[f64; 2]>,
     /// Differential Evolution settings.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "object::optional_object"
+    )]
     pub de: Option<DeSpec>,
     /// Tolerance of the waypoint simplification for mission files (default a
     /// quarter of a cell).
@@ -687,6 +829,21 @@ fn area_pointer(area: &AreaSpec, n: usize) -> String {
     }
 }
 
+/// Heights (ground, datum) beyond ±100 km are no terrain, and would overflow the
+/// layer arithmetic of the map (a layer index is `height / cell` as an integer).
+pub const MAX_HEIGHT_M: f64 = 100_000.0;
+
+/// Cell sizes from a centimetre to 10 km.
+const CELL_SIZE_RANGE: &str = "must be a number of metres from 0.01 to 10000";
+
+fn cell_size_ok(c: f64) -> bool {
+    c.is_finite() && (0.01..=10_000.0).contains(&c)
+}
+
+fn height_ok(z: f64) -> bool {
+    z.is_finite() && z.abs() <= MAX_HEIGHT_M
+}
+
 fn parse_map(spec: &MapSpec, limits: &Limits, errors: &mut Vec<FieldError>) -> Option<Map> {
     let sources = [
         spec.elevation_m.is_some(),
@@ -710,18 +867,18 @@ fn parse_map(spec: &MapSpec, limits: &Limits, errors: &mut Vec<FieldError>) -> O
         }
     }
     if let Some(d) = spec.datum_m {
-        if !d.is_finite() {
-            errors.push(FieldError::new("/map/datum_m", "must be a finite number"));
+        if !(d.is_finite() && d.abs() <= MAX_HEIGHT_M) {
+            errors.push(FieldError::new(
+                "/map/datum_m",
+                format!("must be a finite height within ±{MAX_HEIGHT_M} m"),
+            ));
         }
     }
     let cell_field = |errors: &mut Vec<FieldError>| -> Option<f64> {
         match spec.cell_size_m {
-            Some(c) if c.is_finite() && c > 0.0 && c <= 10_000.0 => Some(c),
+            Some(c) if cell_size_ok(c) => Some(c),
             Some(_) => {
-                errors.push(FieldError::new(
-                    "/map/cell_size_m",
-                    "must be a positive number of metres, at most 10000",
-                ));
+                errors.push(FieldError::new("/map/cell_size_m", CELL_SIZE_RANGE));
                 None
             }
             None => None,
@@ -751,10 +908,10 @@ fn parse_map(spec: &MapSpec, limits: &Limits, errors: &mut Vec<FieldError>) -> O
             ));
         }
         let (w, h, l, cell) = (w?, h?, l?, cell?);
-        if let Some(n) = elevation.iter().position(|z| !z.is_finite()) {
+        if let Some(n) = elevation.iter().position(|z| !height_ok(*z)) {
             errors.push(FieldError::new(
                 format!("/map/elevation_m/{n}"),
-                "must be a finite number",
+                format!("must be a finite height within ±{MAX_HEIGHT_M} m"),
             ));
         }
         (
@@ -784,10 +941,10 @@ fn parse_map(spec: &MapSpec, limits: &Limits, errors: &mut Vec<FieldError>) -> O
                 "with synthetic, give the cell size inside synthetic",
             ));
         }
-        if !(t.cell_size_m.is_finite() && t.cell_size_m > 0.0 && t.cell_size_m <= 10_000.0) {
+        if !cell_size_ok(t.cell_size_m) {
             errors.push(FieldError::new(
                 "/map/synthetic/cell_size_m",
-                "must be a positive number of metres, at most 10000",
+                CELL_SIZE_RANGE,
             ));
         }
         if errors.len() > before
@@ -828,6 +985,25 @@ fn parse_map(spec: &MapSpec, limits: &Limits, errors: &mut Vec<FieldError>) -> O
                 return None;
             }
         };
+        if spec.cell_size_m.is_none() && !cell_size_ok(grid.cellsize) {
+            errors.push(FieldError::new(
+                "/map/esri_ascii",
+                format!("cellsize {}: {CELL_SIZE_RANGE}", grid.cellsize),
+            ));
+            return None;
+        }
+        if let Some(n) = grid.values.iter().position(|z| !height_ok(*z)) {
+            errors.push(FieldError::new(
+                "/map/esri_ascii",
+                format!(
+                    "value {n} (row {} from the south, column {}) is {}: heights must be within ±{MAX_HEIGHT_M} m",
+                    n / grid.ncols.max(1),
+                    n % grid.ncols.max(1),
+                    grid.values[n]
+                ),
+            ));
+            return None;
+        }
         let cell = cell_field(errors).unwrap_or(grid.cellsize);
         let lo = grid.values.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = grid
