@@ -21,6 +21,8 @@ pub const DEFAULT_MAX_COLUMNS: u64 = 1 << 22;
 pub const DEFAULT_MAX_FM2_CELLS: u64 = 16_000_000;
 /// Default number of finished jobs kept in memory.
 pub const DEFAULT_MAX_FINISHED_JOBS: usize = 256;
+/// Default most DE evaluations (population × generations) of one request.
+pub const DEFAULT_MAX_DE_EVALUATIONS: u64 = 1_000_000;
 
 /// How log lines are written to standard error.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -58,12 +60,18 @@ pub struct Config {
     /// How long a finished job is kept (e.g. `900`, `30s`, `15m`, `2h`).
     #[arg(long, env = "FM2COVER_JOB_TTL", default_value = "15m", value_parser = parse_duration)]
     pub job_ttl: Duration,
+    /// Most Differential Evolution evaluations (population × generations) of one request.
+    #[arg(long, env = "FM2COVER_MAX_DE_EVALUATIONS", default_value_t = DEFAULT_MAX_DE_EVALUATIONS)]
+    pub max_de_evaluations: u64,
     /// Most finished jobs kept; the oldest are dropped first.
     #[arg(long, env = "FM2COVER_MAX_FINISHED_JOBS", default_value_t = DEFAULT_MAX_FINISHED_JOBS)]
     pub max_finished_jobs: usize,
     /// Bearer token required on every /v1 route (unset: no authentication).
     #[arg(long, env = "FM2COVER_TOKEN", hide_env_values = true)]
     pub token: Option<String>,
+    /// Put `/metrics` behind the bearer token too (health and readiness stay open).
+    #[arg(long, env = "FM2COVER_METRICS_NEED_TOKEN")]
+    pub metrics_need_token: bool,
     /// Origins allowed by CORS, comma-separated (`*` for any; unset: no CORS headers).
     #[arg(long, env = "FM2COVER_CORS_ORIGINS", value_delimiter = ',')]
     pub cors_origins: Vec<String>,
@@ -89,8 +97,10 @@ impl Default for Config {
             max_columns: DEFAULT_MAX_COLUMNS,
             max_fm2_cells: DEFAULT_MAX_FM2_CELLS,
             job_ttl: Duration::from_secs(15 * 60),
+            max_de_evaluations: DEFAULT_MAX_DE_EVALUATIONS,
             max_finished_jobs: DEFAULT_MAX_FINISHED_JOBS,
             token: None,
+            metrics_need_token: false,
             cors_origins: Vec::new(),
             log_format: LogFormat::Text,
             shutdown_grace: Duration::from_secs(30),
@@ -114,6 +124,7 @@ impl Config {
             max_cells: self.max_cells,
             max_columns: self.max_columns,
             max_fm2_cells: self.max_fm2_cells,
+            max_evaluations: self.max_de_evaluations,
             ..crate::request::Limits::default()
         }
     }

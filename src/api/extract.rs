@@ -8,7 +8,7 @@ use serde::de::DeserializeOwned;
 
 use super::error::ApiError;
 use super::AppState;
-use crate::request::{from_json, ReadError};
+use crate::request::{check_declared_sizes, from_json, read_request, PlanRequest, ReadError};
 
 /// A JSON body read with [`crate::request::from_json`]: malformed JSON is 400, a
 /// missing or wrong content type 415, a body over the limit 413, a type error,
@@ -19,23 +19,52 @@ impl<T: DeserializeOwned> FromRequest<AppState> for ApiJson<T> {
     type Rejection = ApiError;
 
     async fn from_request(req: Request, state: &AppState) -> Result<Self, ApiError> {
-        check_json_content_type(req.headers())?;
-        let bytes = Bytes::from_request(req, state).await.map_err(|rejection| {
-            if rejection.status() == StatusCode::PAYLOAD_TOO_LARGE {
-                ApiError::PayloadTooLarge {
-                    limit: state.body_limit,
-                }
-            } else {
-                ApiError::MalformedJson(format!(
-                    "the body could not be read: {}",
-                    rejection.body_text()
-                ))
+        let bytes = json_body(req, state).await?;
+        read(&bytes).map(Self)
+    }
+}
+
+/// A plan request body: as [`ApiJson`], and first the grid sizes it declares are
+/// checked against the cell limits ([`check_declared_sizes`]), so an oversized grid
+/// is refused (422 at `/map`) before its elevation array is built.
+pub struct PlanJson(pub PlanRequest);
+
+impl FromRequest<AppState> for PlanJson {
+    type Rejection = ApiError;
+
+    async fn from_request(req: Request, state: &AppState) -> Result<Self, ApiError> {
+        let bytes = json_body(req, state).await?;
+        check_declared_sizes(&bytes, &state.limits).map_err(ApiError::Invalid)?;
+        read_request(&bytes).map(Self).map_err(ApiError::from)
+    }
+}
+
+/// The body's bytes, once its content type says JSON and within the limit.
+async fn json_body(req: Request, state: &AppState) -> Result<Bytes, ApiError> {
+    check_json_content_type(req.headers())?;
+    Bytes::from_request(req, state).await.map_err(|rejection| {
+        if rejection.status() == StatusCode::PAYLOAD_TOO_LARGE {
+            ApiError::PayloadTooLarge {
+                limit: state.body_limit,
             }
-        })?;
-        match from_json(&bytes) {
-            Ok(v) => Ok(Self(v)),
-            Err(ReadError::Syntax(m)) => Err(ApiError::MalformedJson(m)),
-            Err(ReadError::Type(e)) => Err(ApiError::Invalid(vec![e])),
+        } else {
+            ApiError::MalformedJson(format!(
+                "the body could not be read: {}",
+                rejection.body_text()
+            ))
+        }
+    })
+}
+
+fn read<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
+    from_json(bytes).map_err(ApiError::from)
+}
+
+impl From<ReadError> for ApiError {
+    fn from(e: ReadError) -> Self {
+        match e {
+            ReadError::Syntax(m) => Self::MalformedJson(m),
+            ReadError::Type(e) => Self::Invalid(vec![e]),
         }
     }
 }

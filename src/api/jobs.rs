@@ -9,7 +9,7 @@ use utoipa::ToSchema;
 use uuid::Uuid;
 
 use super::error::{ApiError, Problem};
-use super::extract::{ApiJson, JobId, MissionQuery, ResultFormat};
+use super::extract::{JobId, MissionQuery, PlanJson, ResultFormat};
 use super::format::render;
 use super::telemetry::record_timings;
 use super::AppState;
@@ -109,7 +109,7 @@ pub(super) fn planned(
 )]
 pub async fn submit_job(
     State(app): State<AppState>,
-    ApiJson(request): ApiJson<PlanRequest>,
+    PlanJson(request): PlanJson,
 ) -> Result<Response, ApiError> {
     let snapshot = app.jobs.submit(planned(request, app.limits))?;
     let location = format!("/v1/jobs/{}", snapshot.id);

@@ -15,10 +15,19 @@ use super::AppState;
 use crate::examples;
 use crate::request::PlanRequest;
 
+/// Names of the built-in examples.
+// For the document only: the handler takes any string, 404 for an unknown one.
+#[derive(ToSchema)]
+#[schema(rename_all = "lowercase")]
+pub enum ExampleName {
+    /// The paper-like 118 × 87 × 40 scenario.
+    Paper,
+}
+
 /// A ready request body (`paper`: the built-in paper-like scenario).
 #[utoipa::path(
     get, path = "/v1/examples/{name}", tag = "examples",
-    params(("name" = String, Path, description = "The example's name: paper")),
+    params(("name" = inline(ExampleName), Path, description = "The example's name: paper")),
     responses(
         (status = 200, description = "A request body for /v1/plan or /v1/jobs", body = PlanRequest),
         (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),

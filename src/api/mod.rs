@@ -14,6 +14,7 @@ pub mod error;
 pub mod extract;
 pub mod format;
 pub mod jobs;
+pub mod limit;
 pub mod meta;
 pub mod openapi;
 pub mod plans;
@@ -71,12 +72,16 @@ fn v1_routes() -> OpenApiRouter<AppState> {
         .routes(routes!(meta::example))
 }
 
-/// Health, readiness and metrics: never behind the token.
+/// Health and readiness: never behind the token.
 fn open_routes() -> OpenApiRouter<AppState> {
     OpenApiRouter::new()
         .routes(routes!(meta::healthz))
         .routes(routes!(meta::readyz))
-        .routes(routes!(meta::metrics))
+}
+
+/// Metrics: open unless `--metrics-need-token`.
+fn metrics_routes() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new().routes(routes!(meta::metrics))
 }
 
 /// Every route, with the document's fixed parts.
@@ -84,26 +89,37 @@ pub(crate) fn routes() -> OpenApiRouter<AppState> {
     OpenApiRouter::with_openapi(openapi::ApiDoc::openapi())
         .merge(v1_routes())
         .merge(open_routes())
+        .merge(metrics_routes())
 }
 
 /// The whole application: routes, docs, and the middleware stack.
 pub fn app(config: &Config, state: AppState) -> anyhow::Result<Router> {
-    // The token guards /v1 only: health, readiness, metrics and docs stay open.
-    let v1 = v1_routes().route_layer(middleware::from_fn_with_state(
-        state.clone(),
-        auth::require_token,
-    ));
+    // The token guards /v1 (and metrics when asked): health, readiness and docs stay open.
+    let guard = || middleware::from_fn_with_state(state.clone(), auth::require_token);
+    let v1 = v1_routes().route_layer(guard());
+    let metrics = if config.metrics_need_token {
+        metrics_routes().route_layer(guard())
+    } else {
+        metrics_routes()
+    };
     let (router, spec) = OpenApiRouter::with_openapi(openapi::ApiDoc::openapi())
         .merge(v1)
         .merge(open_routes())
+        .merge(metrics)
         .split_for_parts();
+    let body_limit = config.body_limit;
     let router = router
         .with_state(state)
         .merge(SwaggerUi::new("/docs").url("/openapi.json", spec))
         .fallback(|| async { ApiError::NotFound("no such route".into()) })
         .method_not_allowed_fallback(|| async { ApiError::MethodNotAllowed })
         .layer(middleware::from_fn(telemetry::track))
-        .layer(DefaultBodyLimit::max(config.body_limit));
+        // A declared length over the limit is refused before a byte of the body is
+        // read; a chunked body is cut off by DefaultBodyLimit as it is read.
+        .layer(middleware::from_fn(move |req, next| {
+            limit::refuse_declared_oversize(body_limit, req, next)
+        }))
+        .layer(DefaultBodyLimit::max(body_limit));
     let router = match cors(&config.cors_origins)? {
         Some(cors) => router.layer(cors),
         None => router,

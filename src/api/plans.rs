@@ -4,7 +4,7 @@ use axum::extract::State;
 use axum::response::Response;
 
 use super::error::{ApiError, Problem};
-use super::extract::{ApiJson, MissionQuery, ResultFormat};
+use super::extract::{MissionQuery, PlanJson, ResultFormat};
 use super::format::render;
 use super::jobs::planned;
 use super::telemetry::record_timings;
@@ -48,7 +48,7 @@ pub async fn post_plan(
     State(app): State<AppState>,
     format: ResultFormat,
     MissionQuery(mission): MissionQuery,
-    ApiJson(request): ApiJson<PlanRequest>,
+    PlanJson(request): PlanJson,
 ) -> Result<Response, ApiError> {
     let result: PlanResult = app.jobs.run(planned(request, app.limits)).await?;
     render(&result, format, &mission)
@@ -79,7 +79,7 @@ pub async fn post_zigzag(
     State(app): State<AppState>,
     format: ResultFormat,
     MissionQuery(mission): MissionQuery,
-    ApiJson(request): ApiJson<PlanRequest>,
+    PlanJson(request): PlanJson,
 ) -> Result<Response, ApiError> {
     let limits = app.limits;
     let result: ZigzagResult = app

@@ -301,6 +301,9 @@ impl Jobs {
         e.finished_instant = Some(Instant::now());
         metrics::counter!("fm2cover_jobs_finished_total", "status" => s.status.as_str())
             .increment(1);
+        // The outcome is in the log too: a job that ends while the service shuts
+        // down may have nobody left to poll it.
+        tracing::info!(job = %id, status = s.status.as_str(), "job finished");
         self.finish(&mut store, id);
     }
 
