@@ -12,20 +12,20 @@ use serde_json::{json, Value};
 use tokio::sync::oneshot;
 
 /// A running service and a client for it.
-struct TestApp {
-    addr: SocketAddr,
-    client: reqwest::Client,
-    stop: Option<oneshot::Sender<()>>,
+pub(crate) struct TestApp {
+    pub(crate) addr: SocketAddr,
+    pub(crate) client: reqwest::Client,
+    pub(crate) stop: Option<oneshot::Sender<()>>,
     server: tokio::task::JoinHandle<std::io::Result<()>>,
 }
 
 /// The service with default settings.
-async fn spawn_app() -> TestApp {
+pub(crate) async fn spawn_app() -> TestApp {
     spawn_app_with(Config::default()).await
 }
 
 /// The service with `config`, bound to 127.0.0.1 on a free port.
-async fn spawn_app_with(mut config: Config) -> TestApp {
+pub(crate) async fn spawn_app_with(mut config: Config) -> TestApp {
     config.addr = SocketAddr::from(([127, 0, 0, 1], 0));
     let service = Service::bind(&config).await.expect("the service binds");
     let addr = service.local_addr();
@@ -45,19 +45,19 @@ async fn spawn_app_with(mut config: Config) -> TestApp {
 }
 
 impl TestApp {
-    fn url(&self, path: &str) -> String {
+    pub(crate) fn url(&self, path: &str) -> String {
         format!("http://{}{path}", self.addr)
     }
 
-    async fn get(&self, path: &str) -> reqwest::Response {
+    pub(crate) async fn get(&self, path: &str) -> reqwest::Response {
         self.client.get(self.url(path)).send().await.unwrap()
     }
 
-    async fn post_json(&self, path: &str, body: &Value) -> reqwest::Response {
+    pub(crate) async fn post_json(&self, path: &str, body: &Value) -> reqwest::Response {
         self.post_text(path, &body.to_string()).await
     }
 
-    async fn post_text(&self, path: &str, body: &str) -> reqwest::Response {
+    pub(crate) async fn post_text(&self, path: &str, body: &str) -> reqwest::Response {
         self.client
             .post(self.url(path))
             .header(CONTENT_TYPE, "application/json")
@@ -68,21 +68,21 @@ impl TestApp {
     }
 
     /// Submit a job; returns its id.
-    async fn submit(&self, body: &Value) -> String {
+    pub(crate) async fn submit(&self, body: &Value) -> String {
         let r = self.post_json("/v1/jobs", body).await;
         assert_eq!(r.status(), StatusCode::ACCEPTED);
         let v: Value = r.json().await.unwrap();
         v["id"].as_str().unwrap().to_string()
     }
 
-    async fn job(&self, id: &str) -> Value {
+    pub(crate) async fn job(&self, id: &str) -> Value {
         let r = self.get(&format!("/v1/jobs/{id}")).await;
         assert_eq!(r.status(), StatusCode::OK);
         r.json().await.unwrap()
     }
 
     /// Poll until the job is finished; every status seen on the way.
-    async fn wait(&self, id: &str) -> (Value, Vec<Value>) {
+    pub(crate) async fn wait(&self, id: &str) -> (Value, Vec<Value>) {
         let deadline = Instant::now() + Duration::from_secs(60);
         let mut seen = Vec::new();
         loop {
@@ -97,7 +97,7 @@ impl TestApp {
     }
 
     /// Ask the service to shut down and wait for it to exit.
-    async fn stop(mut self) -> std::io::Result<()> {
+    pub(crate) async fn stop(mut self) -> std::io::Result<()> {
         if let Some(s) = self.stop.take() {
             let _ = s.send(());
         }
@@ -106,13 +106,13 @@ impl TestApp {
 }
 
 /// The built-in example as a JSON value.
-fn example() -> Value {
+pub(crate) fn example() -> Value {
     serde_json::to_value(fm2cover::examples::paper()).unwrap()
 }
 
 /// The example with more DE work, so that a run lasts long enough to watch
 /// (≈ 3.5 µs per evaluation in an optimised build).
-fn slow_example(population: u64, generations: u64) -> Value {
+pub(crate) fn slow_example(population: u64, generations: u64) -> Value {
     let mut v = example();
     v["params"]["de"]["population"] = json!(population);
     v["params"]["de"]["generations"] = json!(generations);
@@ -120,7 +120,7 @@ fn slow_example(population: u64, generations: u64) -> Value {
 }
 
 /// A small flat grid given cell by cell, with one distinct value at index 7.
-fn grid_request() -> Value {
+pub(crate) fn grid_request() -> Value {
     let mut elevation = vec![5.0; 20 * 15];
     elevation[7] = 7.25;
     json!({
@@ -131,7 +131,7 @@ fn grid_request() -> Value {
 }
 
 /// Check a problem document and return it.
-async fn problem(r: reqwest::Response, status: u16, kind: &str) -> Value {
+pub(crate) async fn problem(r: reqwest::Response, status: u16, kind: &str) -> Value {
     assert_eq!(r.status().as_u16(), status);
     assert_eq!(
         r.headers()[CONTENT_TYPE].to_str().unwrap(),
@@ -146,7 +146,7 @@ async fn problem(r: reqwest::Response, status: u16, kind: &str) -> Value {
 }
 
 /// The first field error's pointer and message.
-fn first_error(p: &Value) -> (&str, &str) {
+pub(crate) fn first_error(p: &Value) -> (&str, &str) {
     let e = &p["errors"][0];
     (
         e["pointer"].as_str().expect("errors[0].pointer"),

@@ -1,0 +1,691 @@
+//! The bad-input corpus (issue 6): hand-written bad requests, each with the status,
+//! the problem type and the JSON Pointer it must be answered with. Every case goes to
+//! `/v1/plan` and `/v1/zigzag` (answered at once) and to `/v1/jobs` (refused at once,
+//! or accepted and then failed with the same problem in the job's `error`). None may
+//! answer 5xx, panic or hang: each request is bounded by a timeout.
+
+use std::time::Duration;
+
+use fm2cover::config::Config;
+use reqwest::header::CONTENT_TYPE;
+use serde_json::{json, Value};
+
+use crate::api::{spawn_app_with, TestApp};
+
+/// How a case's body is sent.
+enum Body {
+    /// A JSON value, serialised.
+    Json(Value),
+    /// Text sent as `application/json` (for what JSON cannot hold: NaN, broken syntax).
+    Text(String),
+    /// Bytes with their own content type.
+    Raw(Vec<u8>, &'static str),
+}
+
+/// One bad request and its answer.
+struct Case {
+    name: &'static str,
+    body: Body,
+    status: u16,
+    /// The problem's type, after `urn:fm2cover:problem:`.
+    kind: &'static str,
+    /// The pointer of `errors[0]`; `None` for problems without field errors.
+    pointer: Option<&'static str>,
+}
+
+/// A small valid request: a 20 × 15 × 10 flat grid of 10 m cells (200 × 150 × 100 m),
+/// a rectangle well inside, 50 m bands.
+fn base() -> Value {
+    json!({
+        "map": {"width": 20, "height": 15, "layers": 10, "cell_size_m": 10.0,
+                "elevation_m": vec![5.0; 300]},
+        "area": {"polygon": [[40, 40], [160, 40], [160, 110], [40, 110]]},
+        "params": {"band_spacing_m": 50, "de": {"population": 8, "generations": 3}}
+    })
+}
+
+/// The base request changed by `f`.
+fn with(f: impl FnOnce(&mut Value)) -> Body {
+    let mut v = base();
+    f(&mut v);
+    Body::Json(v)
+}
+
+/// The base request with the field that `f` sets to the placeholder `"@@"`
+/// replaced by the literal `token` (NaN, Infinity, 1e999, -0 …).
+fn with_literal(f: impl FnOnce(&mut Value), token: &str) -> Body {
+    let mut v = base();
+    f(&mut v);
+    let text = v.to_string();
+    assert!(text.contains("\"@@\""), "the placeholder is set");
+    Body::Text(text.replacen("\"@@\"", token, 1))
+}
+
+fn invalid(name: &'static str, body: Body, pointer: &'static str) -> Case {
+    Case {
+        name,
+        body,
+        status: 422,
+        kind: "invalid-request",
+        pointer: Some(pointer),
+    }
+}
+
+fn malformed(name: &'static str, body: Body) -> Case {
+    Case {
+        name,
+        body,
+        status: 400,
+        kind: "malformed-json",
+        pointer: None,
+    }
+}
+
+fn polygon(points: Value) -> Body {
+    with(|v| v["area"]["polygon"] = points)
+}
+
+fn cases() -> Vec<Case> {
+    let nested_arrays = format!("{}{}", "[".repeat(100_000), "]".repeat(100_000));
+    let nested_origin = format!(
+        r#"{{"map": {{"origin": {}1{}}}, "area": {{}}}}"#,
+        r#"{"a":"#.repeat(10_000),
+        "}".repeat(10_000)
+    );
+    // 50 MB: a valid request padded with spaces.
+    let mut fifty_mb = base().to_string();
+    fifty_mb.push_str(&" ".repeat(50_000_000));
+    vec![
+        // Non-finite and signed-zero numbers.
+        invalid(
+            "NaN in the grid",
+            with_literal(|v| v["map"]["elevation_m"][3] = json!("@@"), "NaN"),
+            "/map/elevation_m/3",
+        ),
+        invalid(
+            "Infinity as p1",
+            with_literal(|v| v["params"]["p1"] = json!("@@"), "Infinity"),
+            "/params/p1",
+        ),
+        invalid(
+            "-Infinity in a vertex",
+            with_literal(|v| v["area"]["polygon"][1][0] = json!("@@"), "-Infinity"),
+            "/area/polygon/1/0",
+        ),
+        invalid(
+            "1e999 cell size (overflows f64)",
+            with_literal(|v| v["map"]["cell_size_m"] = json!("@@"), "1e999"),
+            "/map/cell_size_m",
+        ),
+        invalid(
+            "NaN in the angle range",
+            with_literal(|v| v["params"]["angle_range_deg"] = json!([0, "@@"]), "NaN"),
+            "/params/angle_range_deg/1",
+        ),
+        invalid(
+            "-0 band spacing",
+            with_literal(|v| v["params"]["band_spacing_m"] = json!("@@"), "-0.0"),
+            "/params/band_spacing_m",
+        ),
+        invalid(
+            "-0 width",
+            with_literal(|v| v["map"]["width"] = json!("@@"), "-0"),
+            "/map/width",
+        ),
+        invalid(
+            "-0 cell size",
+            with_literal(|v| v["map"]["cell_size_m"] = json!("@@"), "-0.0"),
+            "/map/cell_size_m",
+        ),
+        // Absurd sizes.
+        invalid(
+            "1e308 width (not an integer)",
+            with(|v| v["map"]["width"] = json!(1e308)),
+            "/map/width",
+        ),
+        invalid(
+            "2^64 width (overflows u64)",
+            with_literal(|v| v["map"]["width"] = json!("@@"), "18446744073709551616"),
+            "/map/width",
+        ),
+        invalid(
+            "1e308 cell size",
+            with(|v| v["map"]["cell_size_m"] = json!(1e308)),
+            "/map/cell_size_m",
+        ),
+        invalid(
+            "1e308 band spacing",
+            with(|v| v["params"]["band_spacing_m"] = json!(1e308)),
+            "/params/band_spacing_m",
+        ),
+        invalid(
+            "1e308 vertex",
+            with(|v| v["area"]["polygon"][2] = json!([1e308, 1e308])),
+            "/area/polygon/2",
+        ),
+        invalid(
+            "1e308 flight level",
+            with(|v| v["params"]["flight_level_m"] = json!(1e308)),
+            "/params/flight_level_m",
+        ),
+        invalid(
+            "1e308 ground height (would overflow the layer index)",
+            with(|v| v["map"]["elevation_m"][17] = json!(1e308)),
+            "/map/elevation_m/17",
+        ),
+        invalid(
+            "1e-300 cell size",
+            with(|v| v["map"]["cell_size_m"] = json!(1e-300)),
+            "/map/cell_size_m",
+        ),
+        invalid(
+            "1e308 datum",
+            with(|v| v["map"]["datum_m"] = json!(-1e308)),
+            "/map/datum_m",
+        ),
+        // Grids.
+        invalid(
+            "empty grid",
+            with(|v| {
+                v["map"]["width"] = json!(0);
+                v["map"]["height"] = json!(0);
+                v["map"]["elevation_m"] = json!([]);
+            }),
+            "/map/width",
+        ),
+        invalid(
+            "one-cell grid",
+            with(|v| {
+                v["map"]["width"] = json!(1);
+                v["map"]["height"] = json!(1);
+                v["map"]["layers"] = json!(1);
+                v["map"]["elevation_m"] = json!([5.0]);
+            }),
+            "/map/width",
+        ),
+        invalid(
+            "a row short (299 values for 20 × 15)",
+            with(|v| v["map"]["elevation_m"] = json!(vec![5.0; 299])),
+            "/map/elevation_m",
+        ),
+        invalid(
+            "a row long (301 values for 20 × 15)",
+            with(|v| v["map"]["elevation_m"] = json!(vec![5.0; 301])),
+            "/map/elevation_m",
+        ),
+        invalid(
+            "grid over the cell limit (declared, refused before the grid is read)",
+            with(|v| {
+                v["map"]["width"] = json!(400);
+                v["map"]["height"] = json!(400);
+                v["map"]["layers"] = json!(100);
+            }),
+            "/map",
+        ),
+        invalid(
+            "grid over the column limit",
+            with(|v| {
+                v["map"]["width"] = json!(100_000);
+                v["map"]["height"] = json!(100_000);
+                v["map"]["layers"] = json!(2);
+            }),
+            "/map",
+        ),
+        invalid(
+            "synthetic terrain over the cell limit",
+            with(|v| {
+                v["map"] = json!({"synthetic": {"seed": 1, "width": 5000, "height": 5000,
+                    "layers": 400, "cell_size_m": 10}});
+            }),
+            "/map/synthetic",
+        ),
+        invalid(
+            "two map sources",
+            with(|v| {
+                v["map"]["synthetic"] =
+                    json!({"seed": 1, "width": 20, "height": 15, "layers": 10, "cell_size_m": 10})
+            }),
+            "/map",
+        ),
+        invalid("no map source", with(|v| v["map"] = json!({})), "/map"),
+        invalid(
+            "garbage ESRI grid",
+            with(|v| v["map"] = json!({"esri_ascii": "ncols 3\nnrows x\n"})),
+            "/map/esri_ascii",
+        ),
+        // Polygons.
+        invalid("polygon of 0 points", polygon(json!([])), "/area/polygon"),
+        invalid(
+            "polygon of 1 point",
+            polygon(json!([[40, 40]])),
+            "/area/polygon",
+        ),
+        invalid(
+            "polygon of 2 points",
+            polygon(json!([[40, 40], [160, 40]])),
+            "/area/polygon",
+        ),
+        invalid(
+            "triangle closed on itself (2 distinct points)",
+            polygon(json!([[40, 40], [160, 40], [40, 40]])),
+            "/area/polygon",
+        ),
+        invalid(
+            "repeated point",
+            polygon(json!([
+                [40, 40],
+                [160, 40],
+                [160, 40],
+                [160, 110],
+                [40, 110]
+            ])),
+            "/area/polygon/2",
+        ),
+        invalid(
+            "bow-tie",
+            polygon(json!([[40, 40], [160, 110], [160, 40], [40, 110]])),
+            "/area/polygon",
+        ),
+        invalid(
+            "pentagram (self-intersecting star)",
+            polygon(json!([
+                [100, 140],
+                [60, 20],
+                [160, 100],
+                [40, 100],
+                [140, 20]
+            ])),
+            "/area/polygon",
+        ),
+        invalid(
+            "spike folding back on its edge",
+            polygon(json!([[40, 40], [160, 40], [100, 40], [100, 110]])),
+            "/area/polygon",
+        ),
+        invalid(
+            "zero area (collinear)",
+            polygon(json!([[40, 40], [100, 40], [160, 40]])),
+            "/area/polygon",
+        ),
+        invalid(
+            "wholly outside the map",
+            polygon(json!([[400, 400], [500, 400], [500, 500]])),
+            "/area/polygon/0",
+        ),
+        invalid(
+            "straddling the east edge",
+            polygon(json!([[40, 40], [260, 40], [260, 110], [40, 110]])),
+            "/area/polygon/1",
+        ),
+        invalid(
+            "straddling the south-west corner",
+            polygon(json!([[-10, -10], [160, 40], [160, 110], [40, 110]])),
+            "/area/polygon/0",
+        ),
+        invalid(
+            "a GeoJSON area without map.origin",
+            with(|v| {
+                v["area"] = json!({"type": "Polygon",
+                    "coordinates": [[[0, 0], [0.001, 0], [0.001, 0.001], [0, 0]]]})
+            }),
+            "/map/origin",
+        ),
+        invalid(
+            "origin at latitude 95",
+            with(|v| v["map"]["origin"] = json!({"lat": 95.0, "lon": 0.0})),
+            "/map/origin",
+        ),
+        // Parameters.
+        invalid(
+            "band spacing 0",
+            with(|v| v["params"]["band_spacing_m"] = json!(0)),
+            "/params/band_spacing_m",
+        ),
+        invalid(
+            "band spacing negative",
+            with(|v| v["params"]["band_spacing_m"] = json!(-50)),
+            "/params/band_spacing_m",
+        ),
+        invalid(
+            "band spacing wider than the map",
+            with(|v| v["params"]["band_spacing_m"] = json!(1000)),
+            "/params/band_spacing_m",
+        ),
+        invalid(
+            "p1 = 0",
+            with(|v| v["params"]["p1"] = json!(0)),
+            "/params/p1",
+        ),
+        invalid(
+            "p2 negative",
+            with(|v| v["params"]["p2"] = json!(-1.3)),
+            "/params/p2",
+        ),
+        invalid(
+            "flight level above the grid",
+            with(|v| v["params"]["flight_level_m"] = json!(95)),
+            "/params/flight_level_m",
+        ),
+        invalid(
+            "flight level 0",
+            with(|v| v["params"]["flight_level_m"] = json!(0)),
+            "/params/flight_level_m",
+        ),
+        invalid(
+            "corridor wider than half the spacing",
+            with(|v| v["params"]["corridor_radius_m"] = json!(30)),
+            "/params/corridor_radius_m",
+        ),
+        invalid(
+            "w_max over 1",
+            with(|v| v["params"]["w_max"] = json!(2)),
+            "/params/w_max",
+        ),
+        invalid(
+            "population 3",
+            with(|v| v["params"]["de"]["population"] = json!(3)),
+            "/params/de/population",
+        ),
+        invalid(
+            "population 0",
+            with(|v| v["params"]["de"]["population"] = json!(0)),
+            "/params/de/population",
+        ),
+        invalid(
+            "generations 0",
+            with(|v| v["params"]["de"]["generations"] = json!(0)),
+            "/params/de/generations",
+        ),
+        invalid(
+            "DE evaluations over the limit",
+            with(|v| v["params"]["de"] = json!({"population": 1000, "generations": 1000})),
+            "/params/de",
+        ),
+        invalid(
+            "F = 0",
+            with(|v| v["params"]["de"]["f"] = json!(0)),
+            "/params/de/f",
+        ),
+        invalid(
+            "CR over 1",
+            with(|v| v["params"]["de"]["cr"] = json!(1.5)),
+            "/params/de/cr",
+        ),
+        invalid(
+            "angle range reversed",
+            with(|v| v["params"]["angle_range_deg"] = json!([89, 1])),
+            "/params/angle_range_deg",
+        ),
+        invalid(
+            "angle range empty",
+            with(|v| v["params"]["angle_range_deg"] = json!([45, 45])),
+            "/params/angle_range_deg",
+        ),
+        invalid(
+            "angle range over a full turn",
+            with(|v| v["params"]["angle_range_deg"] = json!([0, 720])),
+            "/params/angle_range_deg",
+        ),
+        invalid(
+            "angle range of three values",
+            with(|v| v["params"]["angle_range_deg"] = json!([0, 90, 180])),
+            "/params/angle_range_deg",
+        ),
+        // Wrong types and unknown fields: refused (serde's deny_unknown_fields).
+        invalid(
+            "width as a string",
+            with(|v| v["map"]["width"] = json!("wide")),
+            "/map/width",
+        ),
+        invalid(
+            "polygon as a string",
+            with(|v| v["area"]["polygon"] = json!("square")),
+            "/area/polygon",
+        ),
+        invalid(
+            "a vertex of three numbers",
+            polygon(json!([[40, 40, 0], [160, 40], [160, 110]])),
+            "/area/polygon/0",
+        ),
+        invalid(
+            "params as an array",
+            with(|v| v["params"] = json!([50])),
+            "/params",
+        ),
+        invalid(
+            "negative seed",
+            with(|v| v["params"]["de"]["seed"] = json!(-1)),
+            "/params/de/seed",
+        ),
+        invalid(
+            "unknown top-level field",
+            with(|v| v["priority"] = json!("high")),
+            "/priority",
+        ),
+        invalid(
+            "unknown parameter (a typo)",
+            with(|v| v["params"]["band_spacing"] = json!(50)),
+            "/params/band_spacing",
+        ),
+        invalid(
+            "unknown map field",
+            with(|v| v["map"]["resolution"] = json!(10)),
+            "/map/resolution",
+        ),
+        invalid(
+            "no area",
+            with(|v| {
+                v.as_object_mut().unwrap().remove("area");
+            }),
+            "",
+        ),
+        invalid("null body", Body::Text("null".into()), ""),
+        invalid("an array body", Body::Text("[1, 2, 3]".into()), ""),
+        // Not JSON at all.
+        malformed("empty body", Body::Text(String::new())),
+        malformed("cut short", Body::Text(r#"{"map": {"width": 20"#.into())),
+        malformed(
+            "trailing garbage",
+            Body::Text(format!("{} trailing", base())),
+        ),
+        malformed(
+            "single quotes",
+            Body::Text("{'map': {}, 'area': {}}".into()),
+        ),
+        malformed(
+            "invalid UTF-8",
+            Body::Raw(b"{\"map\": \"\xff\xfe\"}".to_vec(), "application/json"),
+        ),
+        // Deep but valid JSON is read only as far as its first wrong type: serde stops
+        // there, so nesting never reaches the recursion limit.
+        invalid("100 000 nested arrays", Body::Text(nested_arrays), ""),
+        invalid(
+            "10 000 nested objects in a field",
+            Body::Text(nested_origin),
+            "/map/origin/a",
+        ),
+        malformed(
+            "100 000 unclosed arrays",
+            Body::Text(format!(r#"{{"map": {}"#, "[".repeat(100_000))),
+        ),
+        // Transport.
+        Case {
+            name: "50 MB body (over the 8 MiB limit)",
+            body: Body::Text(fifty_mb),
+            status: 413,
+            kind: "payload-too-large",
+            pointer: None,
+        },
+        Case {
+            name: "text/plain body",
+            body: Body::Raw(base().to_string().into_bytes(), "text/plain"),
+            status: 415,
+            kind: "unsupported-media-type",
+            pointer: None,
+        },
+        Case {
+            name: "form body",
+            body: Body::Raw(
+                b"map=1&area=2".to_vec(),
+                "application/x-www-form-urlencoded",
+            ),
+            status: 415,
+            kind: "unsupported-media-type",
+            pointer: None,
+        },
+    ]
+}
+
+/// The body limit of the service under test: 8 MiB.
+const CORPUS_BODY_LIMIT: usize = 8 * 1024 * 1024;
+
+/// Every request of the corpus gets at most this long.
+const TIMEOUT: Duration = Duration::from_secs(30);
+
+async fn send(app: &TestApp, path: &str, body: &Body) -> reqwest::Response {
+    let (bytes, content_type) = match body {
+        Body::Json(v) => (v.to_string().into_bytes(), "application/json"),
+        Body::Text(t) => (t.clone().into_bytes(), "application/json"),
+        Body::Raw(b, t) => (b.clone(), *t),
+    };
+    let request = app
+        .client
+        .post(app.url(path))
+        .header(CONTENT_TYPE, content_type)
+        .body(bytes)
+        .send();
+    tokio::time::timeout(TIMEOUT, request)
+        .await
+        .unwrap_or_else(|_| panic!("{path} did not answer within {TIMEOUT:?}"))
+        .unwrap_or_else(|e| panic!("{path}: {e}"))
+}
+
+/// The problem's (status, type slug, first pointer).
+fn summary(p: &Value) -> (u16, String, Option<String>) {
+    (
+        p["status"].as_u64().unwrap_or(0) as u16,
+        p["type"]
+            .as_str()
+            .unwrap_or("")
+            .trim_start_matches("urn:fm2cover:problem:")
+            .to_string(),
+        p["errors"][0]["pointer"].as_str().map(str::to_string),
+    )
+}
+
+/// A body over the limit, sent on a raw connection: the service answers 413 before
+/// reading it and closes, so the body is written on one thread (its write errors
+/// ignored) while the answer is read on another.
+async fn send_oversized(app: &TestApp, path: &str, body: &[u8]) -> (u16, Value) {
+    use std::io::{Read, Write};
+    let (addr, path, body) = (app.addr, path.to_string(), body.to_vec());
+    let read = tokio::task::spawn_blocking(move || {
+        let mut s = std::net::TcpStream::connect(addr).unwrap();
+        s.set_read_timeout(Some(TIMEOUT)).unwrap();
+        let mut w = s.try_clone().unwrap();
+        let writer = std::thread::spawn(move || {
+            let head = format!(
+                "POST {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n",
+                body.len()
+            );
+            let _ = w
+                .write_all(head.as_bytes())
+                .and_then(|()| w.write_all(&body));
+        });
+        let mut answer = Vec::new();
+        let _ = s.read_to_end(&mut answer);
+        let _ = writer.join();
+        String::from_utf8_lossy(&answer).to_string()
+    });
+    let text = tokio::time::timeout(TIMEOUT, read).await.unwrap().unwrap();
+    let status = text
+        .split_whitespace()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no status line: {text:?}"));
+    let json = text.split("\r\n\r\n").nth(1).unwrap_or("");
+    (status, serde_json::from_str(json).unwrap_or(Value::Null))
+}
+
+/// What a case's answer is, as a problem summary; a job accepted with 202 is
+/// followed until it ends, and its `error` is the answer.
+async fn answer(app: &TestApp, path: &str, case: &Case) -> (u16, String, Option<String>) {
+    if let Body::Text(t) = &case.body {
+        if t.len() > CORPUS_BODY_LIMIT {
+            let (status, p) = send_oversized(app, path, t.as_bytes()).await;
+            assert_eq!(p["status"], status, "{}: {p}", case.name);
+            return summary(&p);
+        }
+    }
+    let r = send(app, path, &case.body).await;
+    let status = r.status().as_u16();
+    assert!(status < 500, "{}: {path} answered {status}", case.name);
+    if status == 202 {
+        let id = r.json::<Value>().await.unwrap()["id"]
+            .as_str()
+            .unwrap()
+            .to_string();
+        let (done, _) = tokio::time::timeout(TIMEOUT, app.wait(&id))
+            .await
+            .unwrap_or_else(|_| panic!("{}: job {id} did not end", case.name));
+        if done["status"] != "failed" {
+            return (202, format!("(job {})", done["status"]), None);
+        }
+        return summary(&done["error"]);
+    }
+    let content_type = r.headers()[CONTENT_TYPE].to_str().unwrap().to_string();
+    if content_type != "application/problem+json" {
+        return (status, format!("(not a problem: {content_type})"), None);
+    }
+    let p: Value = r.json().await.unwrap();
+    assert_eq!(p["status"], status, "{}: {p}", case.name);
+    assert!(
+        !p["detail"].as_str().unwrap_or("").is_empty(),
+        "{}: {p}",
+        case.name
+    );
+    summary(&p)
+}
+
+#[test]
+fn the_corpus_has_at_least_forty_cases() {
+    let n = cases().len();
+    println!("corpus: {n} bad requests, each sent to 3 routes");
+    assert!(n >= 40, "{n}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_bad_request_of_the_corpus_is_refused_with_its_status_and_pointer() {
+    let app = spawn_app_with(Config {
+        workers: Some(2),
+        body_limit: CORPUS_BODY_LIMIT,
+        max_cells: 4_000_000,
+        max_columns: 200_000,
+        max_de_evaluations: 100_000,
+        job_time_limit: Duration::from_secs(20),
+        ..Config::default()
+    })
+    .await;
+    let mut wrong = Vec::new();
+    for case in cases() {
+        let expected = (
+            case.status,
+            case.kind.to_string(),
+            case.pointer.map(str::to_string),
+        );
+        for path in ["/v1/plan", "/v1/zigzag", "/v1/jobs"] {
+            let got = answer(&app, path, &case).await;
+            if got != expected {
+                wrong.push(format!(
+                    "{} on {path}: {got:?}, expected {expected:?}",
+                    case.name
+                ));
+            }
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+    // The service is still well.
+    let r = app.get("/healthz").await;
+    assert_eq!(r.status(), 200);
+    app.stop().await.unwrap();
+}

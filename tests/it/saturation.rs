@@ -1,0 +1,246 @@
+//! Saturation and isolation end to end (issue 6): a full queue answers 429 and loses
+//! nothing it took; a job over the time limit fails clearly and frees its worker; a
+//! job that panics leaves the others intact; the job store stays at its bound.
+
+use std::net::SocketAddr;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use fm2cover::api::{app, AppState};
+use fm2cover::config::Config;
+use fm2cover::jobs::{JobSettings, Jobs};
+use reqwest::header::RETRY_AFTER;
+use reqwest::StatusCode;
+use serde_json::{json, Value};
+
+use crate::api::{grid_request, problem, slow_example, spawn_app_with, TestApp};
+
+/// Poll `/readyz` until `ok` holds for it (at most 20 s).
+async fn until_ready(app: &TestApp, ok: impl Fn(&Value) -> bool) -> Value {
+    let t = Instant::now();
+    loop {
+        let v: Value = app.get("/readyz").await.json().await.unwrap();
+        if ok(&v) {
+            return v;
+        }
+        assert!(t.elapsed() < Duration::from_secs(20), "readyz: {v}");
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn with_the_queue_full_new_plans_get_429_and_every_accepted_job_finishes() {
+    let app = spawn_app_with(Config {
+        workers: Some(1),
+        queue_size: 2,
+        ..Config::default()
+    })
+    .await;
+    // One running (long enough to fill the queue behind it), two waiting.
+    let running = app.submit(&slow_example(100, 3000)).await;
+    until_ready(&app, |v| v["running"] == 1).await;
+    let queued = [
+        app.submit(&grid_request()).await,
+        app.submit(&grid_request()).await,
+    ];
+    let ready = until_ready(&app, |v| v["queue_depth"] == 2).await;
+    assert_eq!(ready["queue_capacity"], 2, "{ready}");
+    // Full: jobs and answered-when-done plans alike are refused, with Retry-After.
+    for path in ["/v1/jobs", "/v1/plan", "/v1/zigzag"] {
+        let r = app.post_json(path, &grid_request()).await;
+        let retry: u64 = r.headers()[RETRY_AFTER].to_str().unwrap().parse().unwrap();
+        assert!(retry >= 1, "{path}");
+        problem(r, 429, "queue-full").await;
+    }
+    // Nothing accepted is lost.
+    for id in std::iter::once(&running).chain(&queued) {
+        let (done, _) = app.wait(id).await;
+        assert_eq!(done["status"], "succeeded", "{done}");
+    }
+    until_ready(&app, |v| v["running"] == 0 && v["queue_depth"] == 0).await;
+    let r = app.post_json("/v1/jobs", &grid_request()).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    app.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_over_the_time_limit_fails_with_a_clear_error_and_frees_its_worker() {
+    let limit = Duration::from_millis(300);
+    let app = spawn_app_with(Config {
+        workers: Some(1),
+        job_time_limit: limit,
+        ..Config::default()
+    })
+    .await;
+    // 10⁶ DE evaluations: seconds of work, far past the limit.
+    let t = Instant::now();
+    let id = app.submit(&slow_example(100, 10_000)).await;
+    let (done, _) = app.wait(&id).await;
+    let took = t.elapsed();
+    assert_eq!(done["status"], "failed", "{done}");
+    let error = &done["error"];
+    assert_eq!(error["type"], "urn:fm2cover:problem:time-limit", "{done}");
+    assert_eq!(error["status"], 422, "{done}");
+    assert!(
+        error["detail"].as_str().unwrap().contains("time limit"),
+        "{done}"
+    );
+    // Stopped at the next checkpoint after the limit, not at the end of the work.
+    assert!(took < limit + Duration::from_secs(2), "{took:?}");
+    // The answered-when-done route says the same, with its status.
+    let p = problem(
+        app.post_json("/v1/zigzag", &slow_example(100, 10_000))
+            .await,
+        422,
+        "time-limit",
+    )
+    .await;
+    assert!(p["detail"].as_str().unwrap().contains("time limit"), "{p}");
+    // The only worker is free again: a small plan runs at once.
+    until_ready(&app, |v| v["running"] == 0).await;
+    let next = app.submit(&grid_request()).await;
+    let (done, _) = app.wait(&next).await;
+    assert_eq!(done["status"], "succeeded", "{done}");
+    app.stop().await.unwrap();
+}
+
+/// The application around a [`Jobs`] the test holds too, so that it can queue work
+/// no request can express (a planner that panics).
+async fn serve_with_jobs(config: Config) -> (SocketAddr, Arc<Jobs>, reqwest::Client) {
+    let jobs = Jobs::new(JobSettings {
+        workers: config.worker_count(),
+        queue_size: config.queue_size,
+        ttl: config.job_ttl,
+        max_finished: config.max_finished_jobs,
+        time_limit: config.job_time_limit,
+    })
+    .unwrap();
+    let state = AppState {
+        jobs: Arc::clone(&jobs),
+        limits: config.limits(),
+        token: None,
+        body_limit: config.body_limit,
+        shutting_down: Arc::new(AtomicBool::new(false)),
+    };
+    let router = app(&config, state).unwrap();
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    tokio::spawn(async move { axum::serve(listener, router).await });
+    (addr, jobs, reqwest::Client::new())
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_that_panics_fails_alone_and_the_others_finish() {
+    let (addr, jobs, client) = serve_with_jobs(Config {
+        workers: Some(1),
+        ..Config::default()
+    })
+    .await;
+    let url = |p: &str| format!("http://{addr}{p}");
+    let submit = |body: Value| {
+        let client = client.clone();
+        let url = url("/v1/jobs");
+        async move {
+            let r = client.post(url).json(&body).send().await.unwrap();
+            assert_eq!(r.status(), StatusCode::ACCEPTED);
+            r.json::<Value>().await.unwrap()["id"]
+                .as_str()
+                .unwrap()
+                .to_string()
+        }
+    };
+    // Before, the bug, after: all on the one worker, in this order.
+    let before = submit(slow_example(50, 2000)).await;
+    let bug = jobs
+        .submit(|_| panic!("injected planner bug: secret detail"))
+        .unwrap()
+        .id
+        .to_string();
+    let after = submit(grid_request()).await;
+    let wait = |id: String| {
+        let (client, url) = (client.clone(), url(&format!("/v1/jobs/{id}")));
+        async move {
+            let t = Instant::now();
+            loop {
+                let v: Value = client.get(&url).send().await.unwrap().json().await.unwrap();
+                if ["succeeded", "failed", "cancelled"].contains(&v["status"].as_str().unwrap()) {
+                    return v;
+                }
+                assert!(t.elapsed() < Duration::from_secs(60), "{v}");
+                tokio::time::sleep(Duration::from_millis(10)).await;
+            }
+        }
+    };
+    let v = wait(bug).await;
+    assert_eq!(v["status"], "failed", "{v}");
+    assert_eq!(v["error"]["type"], "urn:fm2cover:problem:internal", "{v}");
+    assert!(
+        !v.to_string().contains("secret"),
+        "details stay in the log: {v}"
+    );
+    for id in [before, after] {
+        let v = wait(id).await;
+        assert_eq!(v["status"], "succeeded", "{v}");
+    }
+    let ready: Value = client
+        .get(url("/readyz"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(
+        (ready["running"].as_u64(), ready["queue_depth"].as_u64()),
+        (Some(0), Some(0))
+    );
+    let r = client
+        .post(url("/v1/zigzag"))
+        .json(&grid_request())
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), StatusCode::OK);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_job_store_keeps_at_most_its_bound_and_drops_finished_jobs_after_the_ttl() {
+    let ttl = Duration::from_millis(1500);
+    let app = spawn_app_with(Config {
+        workers: Some(1),
+        max_finished_jobs: 5,
+        job_ttl: ttl,
+        ..Config::default()
+    })
+    .await;
+    // 40 jobs that fail at once (an invalid value), on one worker: FIFO, so the
+    // last submitted is the last to finish.
+    let mut bad = grid_request();
+    bad["params"]["band_spacing_m"] = json!(0);
+    let mut ids = Vec::new();
+    for _ in 0..40 {
+        ids.push(app.submit(&bad).await);
+    }
+    let (last, _) = app.wait(ids.last().unwrap()).await;
+    assert_eq!(last["status"], "failed", "{last}");
+    let app_ref = &app;
+    let known = |ids: Vec<String>| async move {
+        let mut n = Vec::new();
+        for id in ids {
+            if app_ref.get(&format!("/v1/jobs/{id}")).await.status() == StatusCode::OK {
+                n.push(id);
+            }
+        }
+        n
+    };
+    // Exactly the newest 5 are kept; the older 35 are gone (404).
+    let kept = known(ids.clone()).await;
+    assert_eq!(kept, ids[35..].to_vec());
+    let r = app.get(&format!("/v1/jobs/{}", ids[0])).await;
+    problem(r, 404, "job-not-found").await;
+    // After the time to live, none is left.
+    tokio::time::sleep(ttl + Duration::from_millis(800)).await;
+    assert!(known(ids.clone()).await.is_empty());
+    app.stop().await.unwrap();
+}
