@@ -11,7 +11,7 @@ use fm2cover::export::mission::{AltitudeFrame, Firmware, MissionOptions};
 use fm2cover::export::{self, ExportError};
 use fm2cover::plan::PlanResult;
 use fm2cover::replan::{replan, ReplanRequest};
-use fm2cover::request::{from_json, Limits, PlanRequest};
+use fm2cover::request::{from_json, read_request, Limits, PlanRequest, ReadError};
 use fm2cover::{examples, plan};
 
 /// UAV coverage missions: zigzag band angle by Differential Evolution, a smooth
@@ -236,6 +236,14 @@ fn pretty<T: serde::Serialize>(value: &T) -> String {
 
 /// Read a JSON file (`-`: standard input) into `T`, or say why not.
 fn read_json<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> Result<T, String> {
+    read_with(path, from_json)
+}
+
+/// Read a file (`-`: standard input) and parse it with `parse`.
+fn read_with<T>(
+    path: &std::path::Path,
+    parse: impl Fn(&[u8]) -> Result<T, ReadError>,
+) -> Result<T, String> {
     let body = if path.as_os_str() == "-" {
         let mut buf = Vec::new();
         std::io::stdin().read_to_end(&mut buf).map(|_| buf)
@@ -243,7 +251,7 @@ fn read_json<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> Result<T
         std::fs::read(path)
     }
     .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    from_json(&body).map_err(|e| e.to_string())
+    parse(&body).map_err(|e| e.to_string())
 }
 
 /// Print a failed run's errors, each with its pointer.
@@ -321,7 +329,7 @@ fn run_plan(
     mission: &MissionOptions,
     out: Option<&std::path::Path>,
 ) -> ExitCode {
-    let request: PlanRequest = match read_json(path) {
+    let request: PlanRequest = match read_with(path, read_request) {
         Ok(r) => r,
         Err(e) => {
             eprintln!("error: {e}");

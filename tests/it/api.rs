@@ -13,9 +13,9 @@ use tokio::sync::oneshot;
 
 /// A running service and a client for it.
 pub(crate) struct TestApp {
-    addr: SocketAddr,
+    pub(crate) addr: SocketAddr,
     pub(crate) client: reqwest::Client,
-    stop: Option<oneshot::Sender<()>>,
+    pub(crate) stop: Option<oneshot::Sender<()>>,
     server: tokio::task::JoinHandle<std::io::Result<()>>,
 }
 
@@ -68,21 +68,21 @@ impl TestApp {
     }
 
     /// Submit a job; returns its id.
-    async fn submit(&self, body: &Value) -> String {
+    pub(crate) async fn submit(&self, body: &Value) -> String {
         let r = self.post_json("/v1/jobs", body).await;
         assert_eq!(r.status(), StatusCode::ACCEPTED);
         let v: Value = r.json().await.unwrap();
         v["id"].as_str().unwrap().to_string()
     }
 
-    async fn job(&self, id: &str) -> Value {
+    pub(crate) async fn job(&self, id: &str) -> Value {
         let r = self.get(&format!("/v1/jobs/{id}")).await;
         assert_eq!(r.status(), StatusCode::OK);
         r.json().await.unwrap()
     }
 
     /// Poll until the job is finished; every status seen on the way.
-    async fn wait(&self, id: &str) -> (Value, Vec<Value>) {
+    pub(crate) async fn wait(&self, id: &str) -> (Value, Vec<Value>) {
         let deadline = Instant::now() + Duration::from_secs(60);
         let mut seen = Vec::new();
         loop {
@@ -112,7 +112,7 @@ pub(crate) fn example() -> Value {
 
 /// The example with more DE work, so that a run lasts long enough to watch
 /// (≈ 3.5 µs per evaluation in an optimised build).
-fn slow_example(population: u64, generations: u64) -> Value {
+pub(crate) fn slow_example(population: u64, generations: u64) -> Value {
     let mut v = example();
     v["params"]["de"]["population"] = json!(population);
     v["params"]["de"]["generations"] = json!(generations);
@@ -120,7 +120,7 @@ fn slow_example(population: u64, generations: u64) -> Value {
 }
 
 /// A small flat grid given cell by cell, with one distinct value at index 7.
-fn grid_request() -> Value {
+pub(crate) fn grid_request() -> Value {
     let mut elevation = vec![5.0; 20 * 15];
     elevation[7] = 7.25;
     json!({
@@ -146,7 +146,7 @@ pub(crate) async fn problem(r: reqwest::Response, status: u16, kind: &str) -> Va
 }
 
 /// The first field error's pointer and message.
-fn first_error(p: &Value) -> (&str, &str) {
+pub(crate) fn first_error(p: &Value) -> (&str, &str) {
     let e = &p["errors"][0];
     (
         e["pointer"].as_str().expect("errors[0].pointer"),

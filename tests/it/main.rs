@@ -1,11 +1,16 @@
 //! Integration tests: one binary, a module per area.
 
+mod access;
 mod api;
 mod cli;
+mod corpus;
 mod de_sweep;
 mod dockerfile;
 mod exports;
+mod fuzz;
 mod planner;
 mod readme;
 mod replan;
+mod saturation;
+mod shutdown;
 mod viewer;
