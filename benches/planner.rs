@@ -9,7 +9,7 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, Criterion};
 use fm2cover::control::Control;
 use fm2cover::coverage;
-use fm2cover::fm2::{self, Fm2Settings};
+use fm2cover::fm2;
 use fm2cover::fmm::{self, Shape};
 use fm2cover::optimize::{minimize, Boundary, Bounds, DeSettings};
 use fm2cover::request::Limits;
@@ -138,15 +138,7 @@ fn fm2_and_plan(cr: &mut Criterion) {
     let problem = req.parse(&limits).unwrap();
     let reference = plan::plan(&req, &limits, &Control::new()).unwrap();
     let p = &problem.params;
-    let settings = Fm2Settings {
-        flight_level_m: p.flight_level_m,
-        p1: p.p1,
-        p2: p.p2,
-        corridor_radius_m: p.corridor_radius_m,
-        w_max: p.w_max,
-        speed_floor: 1e-3,
-        max_cells: limits.max_fm2_cells,
-    };
+    let settings = plan::fm2_settings(p, &limits);
     let path = fm2::plan_path(&problem.map, &reference.zigzag, &settings, &Control::new()).unwrap();
     assert_eq!(
         path.points, reference.path,
@@ -233,15 +225,7 @@ fn replan_mid_mission(cr: &mut Criterion) {
 
     let problem = req.parse(&limits).unwrap();
     let p = &problem.params;
-    let settings = Fm2Settings {
-        flight_level_m: p.flight_level_m,
-        p1: p.p1,
-        p2: p.p2,
-        corridor_radius_m: p.corridor_radius_m,
-        w_max: p.w_max,
-        speed_floor: 1e-3,
-        max_cells: limits.max_fm2_cells,
-    };
+    let settings = plan::fm2_settings(p, &limits);
     let mut group = cr.benchmark_group("replan");
     group.bench_function("full_fm2", |b| {
         b.iter(|| {

@@ -226,6 +226,19 @@ pub struct PlanResult {
     pub timings_ms: Timings,
 }
 
+/// FM²'s settings from a request's checked parameters and the deployment's limits.
+pub fn fm2_settings(p: &crate::request::Params, limits: &Limits) -> Fm2Settings {
+    Fm2Settings {
+        flight_level_m: p.flight_level_m,
+        p1: p.p1,
+        p2: p.p2,
+        corridor_radius_m: p.corridor_radius_m,
+        w_max: p.w_max,
+        speed_floor: 1e-3,
+        max_cells: limits.max_fm2_cells,
+    }
+}
+
 fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
@@ -243,15 +256,7 @@ pub fn plan(
     control.report(Stage::Validate, 1.0);
     let zz = best_zigzag(&problem, control)?;
     let p = &problem.params;
-    let settings = Fm2Settings {
-        flight_level_m: p.flight_level_m,
-        p1: p.p1,
-        p2: p.p2,
-        corridor_radius_m: p.corridor_radius_m,
-        w_max: p.w_max,
-        speed_floor: 1e-3,
-        max_cells: limits.max_fm2_cells,
-    };
+    let settings = fm2_settings(p, limits);
     let t = Instant::now();
     let path = fm2::plan_path(&problem.map, &zz.zigzag, &settings, control).map_err(fm2_error)?;
     let fm2_ms = ms(t);

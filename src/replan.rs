@@ -15,7 +15,7 @@ use utoipa::ToSchema;
 
 use crate::control::{Control, Stage};
 use crate::coverage;
-use crate::fm2::{self, Fm2Error, Fm2Settings, Window};
+use crate::fm2::{self, Fm2Error, Window};
 use crate::plan::{self, CostAngle, DeReport, PlanError, PlanResult, Timings};
 use crate::request::{
     AreaPolygon, AreaSpec, FieldError, InvalidRequest, Limits, MapSpec, ParamsSpec, PlanRequest,
@@ -256,15 +256,7 @@ pub fn replan(
     let validate = ms(t0);
     control.checkpoint()?;
 
-    let settings = Fm2Settings {
-        flight_level_m: p.flight_level_m,
-        p1: p.p1,
-        p2: p.p2,
-        corridor_radius_m: p.corridor_radius_m,
-        w_max: p.w_max,
-        speed_floor: 1e-3,
-        max_cells: limits.max_fm2_cells,
-    };
+    let settings = plan::fm2_settings(p, limits);
     let fm2_error = |e: Fm2Error| PlanError::Infeasible {
         pointer: "/position".into(),
         message: e.to_string(),
