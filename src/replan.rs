@@ -531,18 +531,7 @@ fn distance_to_polyline(p: [f64; 3], line: &[[f64; 3]]) -> f64 {
         return dist3(p, line[0]);
     }
     line.windows(2)
-        .map(|w| {
-            let (a, b) = (w[0], w[1]);
-            let d = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
-            let len2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-            let t = if len2 > 0.0 {
-                (((p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1] + (p[2] - a[2]) * d[2]) / len2)
-                    .clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            dist3(p, [a[0] + t * d[0], a[1] + t * d[1], a[2] + t * d[2]])
-        })
+        .map(|w| crate::export::waypoints::distance_to_segment(p, w[0], w[1]))
         .fold(f64::INFINITY, f64::min)
 }
 
