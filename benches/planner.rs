@@ -191,10 +191,14 @@ fn fm2_and_plan(cr: &mut Criterion) {
 /// Replan from mid-mission with one new tower on the path ahead, beside a full FM²
 /// of the same request (issue 8's target: the replan at most a quarter of it).
 fn replan_mid_mission(cr: &mut Criterion) {
-    use fm2cover::replan::{replan, NewObstacle, PositionSpec, ReplanRequest};
+    use fm2cover::replan::{
+        replan, replan_held, HeldPlan, NewObstacle, PositionSpec, ReplanRequest,
+    };
     let req = examples::paper();
     let limits = Limits::default();
-    let old = plan::plan(&req, &limits, &Control::new()).unwrap();
+    let (old, parsed) = plan::plan_and_keep(&req, &limits, &Control::new()).unwrap();
+    // What a job keeps: built once when it ends, outside the timed loop.
+    let held = HeldPlan::new(req.clone(), parsed, std::sync::Arc::new(old.clone()));
     let at = |f: f64| old.path[(f * old.path.len() as f64) as usize];
     let (pos, mid) = (at(0.4), at(0.5));
     let tower = NewObstacle {
@@ -222,6 +226,11 @@ fn replan_mid_mission(cr: &mut Criterion) {
     let check = replan(&rq, &limits, &Control::new(), Some(&old)).unwrap();
     assert!(check.changes.added_length_m > 0.0 && check.changes.reused_plan);
     assert_eq!(check.plan.path.last(), old.path.last());
+    let check_held = replan_held(&rq, &limits, &Control::new(), &held).unwrap();
+    assert!(check_held.changes.reused_map);
+    assert_eq!(check_held.plan.path, check.plan.path);
+    let cover = |r: &fm2cover::replan::ReplanResult| r.plan.coverage.covered_fraction;
+    assert!((cover(&check_held) - cover(&check)).abs() < 1e-3);
 
     let problem = req.parse(&limits).unwrap();
     let p = &problem.params;
@@ -237,6 +246,9 @@ fn replan_mid_mission(cr: &mut Criterion) {
             )
             .unwrap()
         })
+    });
+    group.bench_function("mid_mission_held_job", |b| {
+        b.iter(|| replan_held(black_box(&rq), &limits, &Control::new(), &held).unwrap())
     });
     group.bench_function("mid_mission_held_plan", |b| {
         b.iter(|| replan(black_box(&rq), &limits, &Control::new(), Some(&old)).unwrap())

@@ -34,7 +34,8 @@ rows = [
     ("whole plan, built-in example", ("plan", "paper")),
     ("GeoJSON of a result", ("geojson", "paper")),
     ("full FM² (replan group)", ("replan", "full_fm2")),
-    ("replan mid-mission, held plan", ("replan", "mid_mission_held_plan")),
+    ("replan mid-mission, held job (plan_id)", ("replan", "mid_mission_held_job")),
+    ("replan mid-mission, result only (--plan)", ("replan", "mid_mission_held_plan")),
 ]
 values = {}
 print("| benchmark | median |")
@@ -47,9 +48,10 @@ for name, parts in rows:
         print(f"| {name} | (not run) |")
 if ("plan", "paper") in values:
     print(f"\nwhole plan vs the paper's 4.15 s: {PAPER_TOTAL_MS / values[('plan', 'paper')]:.0f}× faster")
-if ("replan", "full_fm2") in values and ("replan", "mid_mission_held_plan") in values:
-    r = values[("replan", "mid_mission_held_plan")] / values[("replan", "full_fm2")]
-    print(f"replan / full FM²: {r:.3f} (target ≤ 0.25)")
+for name, what in [("mid_mission_held_job", "held job"), ("mid_mission_held_plan", "result only")]:
+    if ("replan", "full_fm2") in values and ("replan", name) in values:
+        r = values[("replan", name)] / values[("replan", "full_fm2")]
+        print(f"replan ({what}) / full FM²: {r:.3f} (target ≤ 0.25)")
 if ("fmm3d", "4x") in values:
     base = values[("fmm3d", "paper_grid")]
     print(f"FMM scaling: 4× cells → {values[('fmm3d', '4x')] / base:.1f}×, 16× cells → "

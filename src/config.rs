@@ -21,6 +21,9 @@ pub const DEFAULT_MAX_COLUMNS: u64 = 1 << 22;
 pub const DEFAULT_MAX_FM2_CELLS: u64 = 16_000_000;
 /// Default number of finished jobs kept in memory.
 pub const DEFAULT_MAX_FINISHED_JOBS: usize = 256;
+/// Default memory for held plans (MiB): the paper's map takes ~0.3 MiB, the
+/// 2000 × 2000 one ~100 MiB.
+pub const DEFAULT_HELD_PLANS_MIB: usize = 256;
 /// Default most DE evaluations (population × generations) of one request.
 pub const DEFAULT_MAX_DE_EVALUATIONS: u64 = 1_000_000;
 
@@ -66,6 +69,11 @@ pub struct Config {
     /// Most finished jobs kept; the oldest are dropped first.
     #[arg(long, env = "FM2COVER_MAX_FINISHED_JOBS", default_value_t = DEFAULT_MAX_FINISHED_JOBS)]
     pub max_finished_jobs: usize,
+    /// Most memory (MiB) the finished jobs keep for replans: the parsed map and what
+    /// else a replan with `plan_id` reuses; past it, the oldest jobs keep only their
+    /// result (0: keep nothing).
+    #[arg(long, env = "FM2COVER_HELD_PLANS_MIB", default_value_t = DEFAULT_HELD_PLANS_MIB)]
+    pub held_plans_mib: usize,
     /// Bearer token required on every /v1 route (unset: no authentication).
     #[arg(long, env = "FM2COVER_TOKEN", hide_env_values = true)]
     pub token: Option<String>,
@@ -103,6 +111,7 @@ impl Default for Config {
             job_ttl: Duration::from_secs(15 * 60),
             max_de_evaluations: DEFAULT_MAX_DE_EVALUATIONS,
             max_finished_jobs: DEFAULT_MAX_FINISHED_JOBS,
+            held_plans_mib: DEFAULT_HELD_PLANS_MIB,
             token: None,
             metrics_need_token: false,
             cors_origins: Vec::new(),

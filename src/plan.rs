@@ -249,6 +249,15 @@ pub fn plan(
     limits: &Limits,
     control: &Control,
 ) -> Result<PlanResult, PlanError> {
+    plan_and_keep(request, limits, control).map(|(result, _)| result)
+}
+
+/// [`plan`], also giving back the parsed request (a held job keeps it for replans).
+pub fn plan_and_keep(
+    request: &PlanRequest,
+    limits: &Limits,
+    control: &Control,
+) -> Result<(PlanResult, Problem), PlanError> {
     let t0 = Instant::now();
     control.report(Stage::Validate, 0.0);
     let problem = request.parse(limits)?;
@@ -291,7 +300,7 @@ pub fn plan(
         descent,
     } = path.timings;
     let map = &problem.map;
-    Ok(PlanResult {
+    let result = PlanResult {
         alpha_deg: zz.alpha_deg,
         cost_m: zz.cost_m,
         zigzag: zz.zigzag,
@@ -323,7 +332,8 @@ pub fn plan(
             metrics: metrics + zz.timings_ms.metrics,
             total: ms(t0),
         },
-    })
+    };
+    Ok((result, problem))
 }
 
 /// Parse, then DE and the zigzag only (no FM²).

@@ -7,6 +7,7 @@
 //! the wave stopped as soon as it reaches the UAV. The old path's suffix is spliced
 //! on after the rejoin point.
 
+use std::sync::Arc;
 use std::time::{Instant, SystemTime};
 
 use geo::{Buffer, LineString, Polygon};
@@ -19,6 +20,7 @@ use crate::fm2::{self, Fm2Error, Window};
 use crate::plan::{self, CostAngle, DeReport, PlanError, PlanResult, Timings};
 use crate::request::{
     AreaPolygon, AreaSpec, FieldError, InvalidRequest, Limits, MapSpec, ParamsSpec, PlanRequest,
+    Problem,
 };
 use crate::terrain::Obstacle;
 
@@ -109,6 +111,10 @@ pub struct ReplanChanges {
     pub obstacles_used: usize,
     /// Whether the old path came from the held job (`plan_id`) instead of a new FM².
     pub reused_plan: bool,
+    /// Whether the held job's parsed map, zigzag and path footprints were reused too
+    /// (a job still held within the memory budget); otherwise the map was parsed
+    /// again.
+    pub reused_map: bool,
     /// Cells the local FM² solved on.
     pub local_fm2_cells: usize,
     /// Time to get the old path (ms): reading the held plan, or a new FM² without the
@@ -135,27 +141,177 @@ fn invalid(pointer: &str, message: impl Into<String>) -> PlanError {
     PlanError::Invalid(InvalidRequest(vec![FieldError::new(pointer, message)]))
 }
 
-/// Replan. `held` is the held job's result when `plan_id` named one.
+/// A finished plan kept for replanning: besides its result, what a replan of it
+/// reuses instead of recomputing (the parsed map, the zigzag, where the old path
+/// runs along it, and the footprints of the old path's suffixes). Built once when a
+/// job ends, after its result is already visible.
+#[derive(Debug)]
+pub struct HeldPlan {
+    request: PlanRequest,
+    problem: Problem,
+    result: Arc<PlanResult>,
+    zigzag: coverage::Zigzag,
+    line: Vec<[f64; 2]>,
+    params: Vec<f64>,
+    footprints: coverage::SuffixFootprints,
+    build_ms: f64,
+}
+
+impl HeldPlan {
+    /// Keep `result`, planned from `request` (already parsed into `problem`).
+    pub fn new(request: PlanRequest, problem: Problem, result: Arc<PlanResult>) -> Self {
+        let t = Instant::now();
+        let p = &problem.params;
+        let zigzag = coverage::zigzag(problem.area.vertices(), result.alpha_deg, p.band_spacing_m);
+        let line = zigzag.polyline(2.0);
+        let params = Along::new(&line).project_path(&result.path);
+        let xy: Vec<[f64; 2]> = result.path.iter().map(|q| [q[0], q[1]]).collect();
+        let footprints = coverage::SuffixFootprints::new(&xy, p.band_spacing_m / 2.0);
+        Self {
+            request,
+            problem,
+            result,
+            zigzag,
+            line,
+            params,
+            footprints,
+            build_ms: ms(t),
+        }
+    }
+
+    /// The held result.
+    pub fn result(&self) -> &Arc<PlanResult> {
+        &self.result
+    }
+
+    /// Time it took to build what a replan reuses (ms).
+    pub fn build_ms(&self) -> f64 {
+        self.build_ms
+    }
+
+    /// Memory held beyond the result (bytes, estimated): the map's columns (~24 bytes
+    /// each, as in the limits), the request's own grid, the zigzag, the arc lengths
+    /// and the footprints.
+    pub fn bytes(&self) -> usize {
+        let map = &self.problem.map;
+        let columns = map.width() * map.height();
+        let spec = &self.request.map;
+        let request_grid = spec.elevation_m.as_ref().map_or(0, |e| 8 * e.len())
+            + spec.esri_ascii.as_ref().map_or(0, String::len);
+        24 * columns
+            + request_grid
+            + 16 * self.line.len()
+            + 8 * self.params.len()
+            + 16 * self.footprints.vertices()
+            + 1024
+    }
+}
+
+/// The old plan a replan starts from.
+#[derive(Debug, Clone, Copy)]
+pub enum Held<'a> {
+    /// Nothing held: the old path is an FM² of the rest of the zigzag on the old map.
+    Nothing,
+    /// Only a plan's result (the command line's `--plan`): its path is reused.
+    Result(&'a PlanResult),
+    /// A held job: its path and everything in [`HeldPlan`] are reused.
+    Plan(&'a HeldPlan),
+}
+
+/// Replan. `held` is the held job's result when `plan_id` named one (see
+/// [`replan_held`] for a job held with its [`HeldPlan`]).
 pub fn replan(
     req: &ReplanRequest,
     limits: &Limits,
     control: &Control,
     held: Option<&PlanResult>,
 ) -> Result<ReplanResult, PlanError> {
+    replan_with(
+        req,
+        limits,
+        control,
+        held.map_or(Held::Nothing, Held::Result),
+    )
+}
+
+/// Replan against a held job: the request's map, area, parameters and α must be
+/// the job's.
+pub fn replan_held(
+    req: &ReplanRequest,
+    limits: &Limits,
+    control: &Control,
+    held: &HeldPlan,
+) -> Result<ReplanResult, PlanError> {
+    replan_with(req, limits, control, Held::Plan(held))
+}
+
+/// The request's map, area and parameters against the held job's, and its α
+/// against the held plan's: a replan of another plan would splice two paths that
+/// do not meet.
+fn check_held(req: &ReplanRequest, held: Held<'_>) -> Result<(), PlanError> {
+    let (result, request) = match held {
+        Held::Nothing => return Ok(()),
+        Held::Result(r) => (r, None),
+        Held::Plan(h) => (&*h.result, Some(&h.request)),
+    };
+    if let Some(r) = request {
+        for (pointer, same) in [
+            ("/map", r.map == req.map),
+            ("/area", r.area == req.area),
+            ("/params", r.params == req.params),
+        ] {
+            if !same {
+                return Err(invalid(
+                    pointer,
+                    "differs from the held plan's (plan_id): send the request the plan was made from",
+                ));
+            }
+        }
+    }
+    if (result.alpha_deg - req.alpha_deg).abs() > ALPHA_MATCH_DEG {
+        return Err(invalid(
+            "/alpha_deg",
+            format!(
+                "{}° is not the held plan's α ({}°)",
+                req.alpha_deg, result.alpha_deg
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// How far the request's α may be from the held plan's (degrees): a decimal
+/// rendering of it, not another angle.
+const ALPHA_MATCH_DEG: f64 = 1e-9;
+
+fn replan_with(
+    req: &ReplanRequest,
+    limits: &Limits,
+    control: &Control,
+    held: Held<'_>,
+) -> Result<ReplanResult, PlanError> {
     let t0 = Instant::now();
     control.report(Stage::Validate, 0.0);
-    let base = PlanRequest {
-        map: req.map.clone(),
-        area: req.area.clone(),
-        params: req.params.clone(),
-    };
-    let problem = base.parse(limits)?;
-    let p = &problem.params;
-    let map = &problem.map;
-    let c = map.cell_size();
     if !req.alpha_deg.is_finite() {
         return Err(invalid("/alpha_deg", "must be a finite number of degrees"));
     }
+    check_held(req, held)?;
+    let parsed;
+    let problem = match held {
+        Held::Plan(h) => &h.problem,
+        _ => {
+            let base = PlanRequest {
+                map: req.map.clone(),
+                area: req.area.clone(),
+                params: req.params.clone(),
+            };
+            parsed = base.parse(limits)?;
+            &parsed
+        }
+    };
+    let p = &problem.params;
+    let map = &problem.map;
+    let c = map.cell_size();
     let position = match req.position {
         PositionSpec::Local(q) => q,
         PositionSpec::Geo { lon, lat, alt_m } => {
@@ -229,9 +385,16 @@ pub fn replan(
     }
 
     // The zigzag of the plan being flown and where the UAV is along it.
-    let zz = coverage::zigzag(problem.area.vertices(), req.alpha_deg, p.band_spacing_m);
-    let line = zz.polyline(2.0);
-    let along = Along::new(&line);
+    let (own_zz, own_line);
+    let (zz, line) = match held {
+        Held::Plan(h) => (&h.zigzag, &h.line[..]),
+        _ => {
+            own_zz = coverage::zigzag(problem.area.vertices(), req.alpha_deg, p.band_spacing_m);
+            own_line = own_zz.polyline(2.0);
+            (&own_zz, &own_line[..])
+        }
+    };
+    let along = Along::new(line);
     let progress = match req.progress_m {
         Some(s) if !(s.is_finite() && (0.0..=along.total + 1e-6).contains(&s)) => {
             return Err(invalid(
@@ -264,10 +427,14 @@ pub fn replan(
 
     // The old path from the UAV on: the held plan's, or FM² on the old map.
     let t = Instant::now();
-    let reused = held.is_some();
-    let old_full: Vec<[f64; 3]> = match held {
-        Some(r) => r.path.clone(),
-        None => {
+    let (own_path, own_params);
+    let (old_full, old_params): (&[[f64; 3]], &[f64]) = match held {
+        Held::Plan(h) => (&h.result.path, &h.params),
+        Held::Result(r) => {
+            own_params = along.project_path(&r.path);
+            (&r.path, &own_params)
+        }
+        Held::Nothing => {
             let rest = along.sub_line(progress, along.total, Some([position[0], position[1]]));
             let goal = fm2::flight_point(map, *line.last().unwrap_or(&on_line), p.flight_level_m)
                 .ok_or_else(|| {
@@ -277,62 +444,75 @@ pub fn replan(
                     y: 0.0,
                 })
             })?;
-            fm2::solve_between(map, &rest, &settings, control, position, goal, true)
+            own_path = fm2::solve_between(map, &rest, &settings, control, position, goal, true)
                 .map_err(fm2_error)?
-                .points
+                .points;
+            own_params = along.project_path(&own_path);
+            (&own_path, &own_params)
         }
     };
-    let old_params = along.project_path(&old_full);
-    let from = nearest_index(&old_full, position, &old_params, progress);
+    if old_full.is_empty() || old_full.len() != old_params.len() {
+        return Err(invalid("/plan_id", "the held plan has no path"));
+    }
+    let from = nearest_index(old_full, position, old_params, progress);
     let old_rest = &old_full[from..];
     let old_rest_params = &old_params[from..];
     let old_ms = ms(t);
     control.checkpoint()?;
 
-    // Which columns of the rest of the corridor did the new obstacles change?
+    // Which columns of the rest of the corridor did the new obstacles change? Only
+    // columns under a new obstacle can differ, so only those are looked at.
     let rest_line = along.sub_line(progress, along.total, None);
-    let cols = Window::around(map, &rest_line, p.corridor_radius_m + c);
-    let mask = fm2::corridor_mask(
-        cols.shape.nx,
-        cols.shape.ny,
-        c,
-        &cols.local_polyline(map, &rest_line),
-        p.corridor_radius_m,
-    );
     let mut changed_last: Option<f64> = None;
     // Which new obstacles touch those columns: only they can close the corridor.
     let mut touching = vec![false; used.len()];
-    for (n, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
-        let (i, j) = (cols.i0 + n % cols.shape.nx, cols.j0 + n / cols.shape.nx);
-        if new_map.blocked_layers(i, j) != map.blocked_layers(i, j) {
-            let cell = geo::Rect::new(
-                (i as f64 * c, j as f64 * c),
-                ((i + 1) as f64 * c, (j + 1) as f64 * c),
-            );
-            for (t, (_, rings)) in touching.iter_mut().zip(&used) {
-                *t = *t
-                    || rings
-                        .iter()
-                        .any(|r| geo::Intersects::intersects(&cell, &polygon_of(r)));
-            }
-            let s = along
-                .project([(i as f64 + 0.5) * c, (j as f64 + 0.5) * c])
-                .0;
-            if s >= progress - p.corridor_radius_m {
-                changed_last = Some(changed_last.map_or(s, |v: f64| v.max(s)));
+    let ring_points: Vec<[f64; 2]> = used
+        .iter()
+        .flat_map(|(_, rings)| rings.iter().flatten().copied())
+        .collect();
+    if !ring_points.is_empty() {
+        let cols = Window::around(map, &ring_points, c);
+        let mask = fm2::corridor_mask(
+            cols.shape.nx,
+            cols.shape.ny,
+            c,
+            &cols.local_polyline(map, &rest_line),
+            p.corridor_radius_m,
+        );
+        for (n, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
+            let (i, j) = (cols.i0 + n % cols.shape.nx, cols.j0 + n / cols.shape.nx);
+            if new_map.blocked_layers(i, j) != map.blocked_layers(i, j) {
+                let cell = geo::Rect::new(
+                    (i as f64 * c, j as f64 * c),
+                    ((i + 1) as f64 * c, (j + 1) as f64 * c),
+                );
+                for (t, (_, rings)) in touching.iter_mut().zip(&used) {
+                    *t = *t
+                        || rings
+                            .iter()
+                            .any(|r| geo::Intersects::intersects(&cell, &polygon_of(r)));
+                }
+                let s = along
+                    .project([(i as f64 + 0.5) * c, (j as f64 + 0.5) * c])
+                    .0;
+                if s >= progress - p.corridor_radius_m {
+                    changed_last = Some(changed_last.map_or(s, |v: f64| v.max(s)));
+                }
             }
         }
     }
 
     let t = Instant::now();
     control.report(Stage::Arrival, 0.0);
-    let (path, rejoin, rejoin_index, local_cells, timings) = match changed_last {
+    // The new path is a new head followed by the old path from `tail_start` on.
+    let (path, rejoin, rejoin_index, tail_start, local_cells, timings) = match changed_last {
         None => (
             std::iter::once(position)
                 .chain(old_rest.iter().skip(1).copied())
                 .collect::<Vec<_>>(),
             progress,
             0,
+            from + 1,
             0,
             None,
         ),
@@ -345,8 +525,7 @@ pub fn replan(
                 .position(|s| *s >= target)
                 .unwrap_or(old_rest.len() - 1);
             let (rejoin_point, rejoin_s) = (old_rest[k], old_rest_params[k].min(along.total));
-            let local = along.sub_line(progress, rejoin_s, Some([position[0], position[1]]));
-            let mut local = local;
+            let mut local = along.sub_line(progress, rejoin_s, Some([position[0], position[1]]));
             local.push([rejoin_point[0], rejoin_point[1]]);
             let solved = fm2::solve_between(
                 &new_map,
@@ -371,43 +550,76 @@ pub fn replan(
             })?;
             let mut path = solved.points;
             path.extend(old_rest.iter().skip(k + 1).copied());
-            (path, rejoin_s, k, solved.window_cells, Some(solved.timings))
+            (
+                path,
+                rejoin_s,
+                k,
+                from + k + 1,
+                solved.window_cells,
+                Some(solved.timings),
+            )
         }
     };
     let fm2_ms = ms(t);
 
     let t = Instant::now();
+    let shared = old_full.len().saturating_sub(tail_start);
     let length = |pts: &[[f64; 3]]| -> f64 { pts.windows(2).map(|w| dist3(w[0], w[1])).sum() };
     let (path_length_m, old_length) = (length(&path), length(old_rest));
     // The spliced tail is the old path itself: only the local part can differ, and
     // only from the old path's stretch up to the rejoin point.
-    let local_len = path
-        .len()
-        .saturating_sub(old_rest.len().saturating_sub(rejoin_index + 1));
+    let local_len = path.len() - shared;
     let old_local = &old_rest[..(rejoin_index + 1).min(old_rest.len())];
-    let far = |q: &[f64; 3]| distance_to_polyline(*q, old_local) > c;
+    let mut near = 0;
+    let mut far = |q: &[f64; 3]| !near_polyline(*q, old_local, c, &mut near);
     let local = &path[..local_len];
+    let leaves_old_at = local.iter().find(|q| far(q)).copied();
+    let rejoins_old_at = local.iter().rev().find(|q| far(q)).copied();
     let changes = ReplanChanges {
         added_length_m: path_length_m - old_length,
-        leaves_old_at: local.iter().find(|q| far(q)).copied(),
-        rejoins_old_at: local.iter().rev().find(|q| far(q)).copied(),
+        leaves_old_at,
+        rejoins_old_at,
         old_path_ms: old_ms,
         progress_m: progress,
         rejoin_progress_m: rejoin,
         obstacles_used: used.len(),
-        reused_plan: reused,
+        reused_plan: !matches!(held, Held::Nothing),
+        reused_map: matches!(held, Held::Plan(_)),
         local_fm2_cells: local_cells,
     };
     let flight_level = plan::adherence(map, p.flight_level_m, &path);
-    let waypoints = crate::export::waypoints::simplify_path(
-        &new_map,
-        &path,
-        p.flight_level_m,
-        p.waypoint_tolerance_m,
+    let waypoints = match held {
+        Held::Plan(h) => Some(&h.result.waypoints),
+        Held::Result(r) => Some(&r.waypoints),
+        Held::Nothing => None,
+    }
+    .map_or_else(
+        || {
+            crate::export::waypoints::simplify_path(
+                &new_map,
+                &path,
+                p.flight_level_m,
+                p.waypoint_tolerance_m,
+            )
+        },
+        |old| {
+            crate::export::waypoints::splice(
+                &new_map,
+                &path,
+                shared,
+                old_full,
+                old,
+                p.flight_level_m,
+                p.waypoint_tolerance_m,
+            )
+        },
     );
     let xy: Vec<[f64; 2]> = path.iter().map(|q| [q[0], q[1]]).collect();
-    let (area_m2, covered_fraction) =
-        coverage::footprint_coverage(problem.area.vertices(), &xy, p.band_spacing_m / 2.0);
+    let half = p.band_spacing_m / 2.0;
+    let (area_m2, covered_fraction) = match held {
+        Held::Plan(h) => h.footprints.coverage(problem.area.vertices(), &xy, shared),
+        _ => coverage::footprint_coverage(problem.area.vertices(), &xy, half),
+    };
     let metrics = ms(t);
     control.report(Stage::Done, 1.0);
     let ft = timings.unwrap_or_default();
@@ -420,8 +632,8 @@ pub fn replan(
         plan: PlanResult {
             alpha_deg: req.alpha_deg,
             cost_m: cost,
-            zigzag: line,
-            bands: zz.bands,
+            zigzag: line.to_vec(),
+            bands: zz.bands.clone(),
             band_spacing_m: p.band_spacing_m,
             path,
             path_length_m,
@@ -461,6 +673,32 @@ pub fn replan(
         },
         changes,
     })
+}
+
+/// Whether `p` is within `within` of the polyline, searching outward from the
+/// segment `hint` (updated to the one found): consecutive points of a path that
+/// follows the polyline find their segment at once.
+fn near_polyline(p: [f64; 3], line: &[[f64; 3]], within: f64, hint: &mut usize) -> bool {
+    if line.len() < 2 {
+        return line.first().is_some_and(|q| dist3(p, *q) <= within);
+    }
+    let segments = line.len() - 1;
+    let start = (*hint).min(segments - 1);
+    let near =
+        |n: usize| crate::export::waypoints::distance_to_segment(p, line[n], line[n + 1]) <= within;
+    for step in 0..segments {
+        for n in [start.checked_add(step), start.checked_sub(step)]
+            .into_iter()
+            .flatten()
+            .filter(|&n| n < segments)
+        {
+            if near(n) {
+                *hint = n;
+                return true;
+            }
+        }
+    }
+    false
 }
 
 /// Of the obstacles that touch the corridor, the one nearest to where it was cut, as
@@ -614,12 +852,23 @@ impl<'a> Along<'a> {
             } else {
                 0.0
             };
-            let dist = (a[0] + t * d[0] - p[0]).hypot(a[1] + t * d[1] - p[1]);
-            if dist < best.1 {
-                best = (self.cumulative[n] + t * len2.sqrt(), dist, n);
+            let (ex, ey) = (a[0] + t * d[0] - p[0], a[1] + t * d[1] - p[1]);
+            let dist2 = ex * ex + ey * ey;
+            if dist2 < best.1 {
+                best = (t, dist2, n);
             }
         }
-        best
+        let (t, dist2, n) = best;
+        if dist2.is_finite() {
+            let (a, b) = (self.line[n], self.line[n + 1]);
+            (
+                self.cumulative[n] + t * (b[0] - a[0]).hypot(b[1] - a[1]),
+                dist2.sqrt(),
+                n,
+            )
+        } else {
+            (0.0, f64::INFINITY, lo)
+        }
     }
 
     fn point_at(&self, s: f64) -> [f64; 2] {

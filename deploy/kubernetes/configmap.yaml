@@ -18,6 +18,7 @@ data:
   FM2COVER_MAX_COLUMNS: "4194304"
   FM2COVER_JOB_TTL: "15m"
   FM2COVER_MAX_FINISHED_JOBS: "256"
+  FM2COVER_HELD_PLANS_MIB: "256"
   FM2COVER_JOB_TIME_LIMIT: "10m"
   # Below terminationGracePeriodSeconds (45 s) minus the preStop pause (5 s).
   FM2COVER_SHUTDOWN_GRACE: "30s"

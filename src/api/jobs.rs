@@ -13,8 +13,8 @@ use super::extract::{JobId, MissionQuery, PlanJson, ResultFormat};
 use super::format::render;
 use super::telemetry::record_timings;
 use super::AppState;
-use crate::jobs::{rfc3339, JobSnapshot, JobStatus, Progress};
-use crate::plan::{plan, PlanResult};
+use crate::jobs::{rfc3339, JobSnapshot, JobStatus, Planned, Progress};
+use crate::plan::{plan_and_keep, PlanResult};
 use crate::request::PlanRequest;
 
 /// A queued job.
@@ -77,18 +77,20 @@ impl JobView {
     }
 }
 
-/// The plan of a job, with its stage timings recorded.
+/// The plan of a job, with its stage timings recorded; the request and its parsed
+/// form come back too, for a job to keep for replans.
 pub(super) fn planned(
     request: PlanRequest,
     limits: crate::request::Limits,
-) -> impl FnOnce(&crate::control::Control) -> Result<PlanResult, crate::plan::PlanError> + Send + 'static
+) -> impl FnOnce(&crate::control::Control) -> Result<Planned, crate::plan::PlanError> + Send + 'static
 {
     move |control| {
-        let result = plan(&request, &limits, control);
-        if let Ok(r) = &result {
-            record_timings("plan", &r.timings_ms);
-        }
-        result
+        let (result, problem) = plan_and_keep(&request, &limits, control)?;
+        record_timings("plan", &result.timings_ms);
+        Ok(Planned {
+            result,
+            keep: Some((request, problem)),
+        })
     }
 }
 

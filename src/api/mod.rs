@@ -217,14 +217,8 @@ pub struct Service {
 impl Service {
     /// Bind the address and build the application; must run inside a tokio runtime.
     pub async fn bind(config: &Config) -> anyhow::Result<Self> {
-        let jobs = Jobs::new(JobSettings {
-            workers: config.worker_count(),
-            queue_size: config.queue_size,
-            ttl: config.job_ttl,
-            max_finished: config.max_finished_jobs,
-            time_limit: config.job_time_limit,
-        })
-        .context("starting the planning pool")?;
+        let jobs =
+            Jobs::new(JobSettings::from_config(config)).context("starting the planning pool")?;
         telemetry::prometheus();
         let state = AppState {
             jobs,

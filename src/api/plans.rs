@@ -50,7 +50,7 @@ pub async fn post_plan(
     MissionQuery(mission): MissionQuery,
     PlanJson(request): PlanJson,
 ) -> Result<Response, ApiError> {
-    let result: PlanResult = app.jobs.run(planned(request, app.limits)).await?;
+    let result: PlanResult = app.jobs.run(planned(request, app.limits)).await?.result;
     render(&result, format, &mission)
 }
 

@@ -8,7 +8,7 @@ use super::extract::{ApiJson, MissionQuery, ResultFormat};
 use super::format::render;
 use super::telemetry::record_timings;
 use super::AppState;
-use crate::replan::{replan, ReplanRequest, ReplanResult};
+use crate::replan::{replan, replan_held, ReplanRequest, ReplanResult};
 use crate::request::FieldError;
 
 /// Replan in flight: the path from the UAV's `position` to the goal along the rest
@@ -48,18 +48,23 @@ pub async fn post_replan(
             let id = uuid::Uuid::parse_str(text).map_err(|_| {
                 ApiError::Invalid(vec![FieldError::new("/plan_id", "not a job id (a UUID)")])
             })?;
-            let job = app
+            let (job, plan) = app
                 .jobs
-                .get(id)
+                .get_held(id)
                 .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
-            Some(job.result.ok_or(ApiError::NotReady(job.status))?)
+            let result = job.result.ok_or(ApiError::NotReady(job.status))?;
+            Some((result, plan))
         }
     };
     let limits = app.limits;
     let result: ReplanResult = app
         .jobs
         .run(move |control| {
-            let r = replan(&request, &limits, control, held.as_deref());
+            let r = match &held {
+                Some((_, Some(plan))) => replan_held(&request, &limits, control, plan),
+                Some((result, None)) => replan(&request, &limits, control, Some(result)),
+                None => replan(&request, &limits, control, None),
+            };
             if let Ok(r) = &r {
                 record_timings("replan", &r.plan.timings_ms);
             }

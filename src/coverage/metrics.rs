@@ -34,14 +34,18 @@ pub fn footprint_coverage(
     if !(half_width_m > 0.0 && half_width_m.is_finite()) {
         return (area, 0.0);
     }
-    let pieces = split_finite(path_xy);
-    if pieces.is_empty() {
-        return (area, 0.0);
-    }
+    let footprint = footprint(path_xy, half_width_m);
+    (area, covered_fraction(&area_poly, area, &footprint))
+}
+
+/// The camera footprint of `path_xy`: the path (simplified within 1 % of the half
+/// width) buffered by `half_width_m` with round caps and joins. Empty for an empty
+/// path; `half_width_m` must be positive and finite.
+fn footprint(path_xy: &[[f64; 2]], half_width_m: f64) -> MultiPolygon {
     let tolerance = SIMPLIFY_FRACTION * half_width_m;
     let mut lines = Vec::new();
     let mut footprint = MultiPolygon::new(Vec::new());
-    for piece in pieces {
+    for piece in split_finite(path_xy) {
         if piece.len() == 1 {
             // A single point still photographs a disc.
             let disc = Point::from(piece[0]).buffer(half_width_m);
@@ -52,14 +56,118 @@ pub fn footprint_coverage(
     }
     if !lines.is_empty() {
         let buffered = MultiLineString::new(lines).buffer(half_width_m);
-        footprint = if footprint.0.is_empty() {
-            buffered
-        } else {
-            footprint.union(&buffered)
-        };
+        footprint = union(footprint, &buffered);
     }
-    let covered = area_poly.intersection(&footprint).unsigned_area();
-    (area, (covered / area).clamp(0.0, 1.0))
+    footprint
+}
+
+fn union(a: MultiPolygon, b: &MultiPolygon) -> MultiPolygon {
+    if a.0.is_empty() {
+        b.clone()
+    } else if b.0.is_empty() {
+        a
+    } else {
+        a.union(b)
+    }
+}
+
+fn covered_fraction(area_poly: &Polygon, area: f64, footprint: &MultiPolygon) -> f64 {
+    if footprint.0.is_empty() {
+        return 0.0;
+    }
+    let covered = area_poly.intersection(footprint).unsigned_area();
+    (covered / area).clamp(0.0, 1.0)
+}
+
+/// The footprints of a path's suffixes that start every [`SuffixFootprints::CHUNK`]
+/// points, built once for a held plan so that a replan, whose path is a new head
+/// followed by a suffix of the old path, buffers only its head and makes one union.
+///
+/// Buffering is the expensive part of [`footprint_coverage`] (about 3.4 µs a
+/// simplified vertex here, against 0.07 ms for the union of two halves of a path),
+/// so the whole footprint is never rebuilt for a replan. Each suffix is the union of
+/// the buffered chunks after it, so all of them cost one pass of buffering and one
+/// union per chunk.
+#[derive(Debug, Clone, Default)]
+pub struct SuffixFootprints {
+    half_width_m: f64,
+    /// Points of the path.
+    len: usize,
+    /// `suffixes[j]`: footprint of `path[j * CHUNK..]`.
+    suffixes: Vec<MultiPolygon>,
+}
+
+impl SuffixFootprints {
+    /// Points between the starts of two suffixes.
+    pub const CHUNK: usize = 128;
+
+    /// The suffix footprints of `path_xy` for a camera half width.
+    pub fn new(path_xy: &[[f64; 2]], half_width_m: f64) -> Self {
+        let len = path_xy.len();
+        if !(half_width_m > 0.0 && half_width_m.is_finite()) || len == 0 {
+            return Self {
+                half_width_m,
+                len,
+                suffixes: Vec::new(),
+            };
+        }
+        let starts = len.div_ceil(Self::CHUNK);
+        let mut suffixes = vec![MultiPolygon::new(Vec::new()); starts];
+        let mut after = MultiPolygon::new(Vec::new());
+        for j in (0..starts).rev() {
+            // Each chunk takes the next one's first point, so no step is left out.
+            let chunk = &path_xy[j * Self::CHUNK..((j + 1) * Self::CHUNK + 1).min(len)];
+            after = union(footprint(chunk, half_width_m), &after);
+            suffixes[j] = after.clone();
+        }
+        Self {
+            half_width_m,
+            len,
+            suffixes,
+        }
+    }
+
+    /// Area and covered fraction of `polygon` (as [`footprint_coverage`]) for a path
+    /// whose last `shared` points are the last `shared` points of the held path.
+    pub fn coverage(
+        &self,
+        polygon: &[[f64; 2]],
+        path_xy: &[[f64; 2]],
+        shared: usize,
+    ) -> (f64, f64) {
+        let Some(area_poly) = to_polygon(polygon) else {
+            return (0.0, 0.0);
+        };
+        let area = area_poly.unsigned_area();
+        if !(self.half_width_m > 0.0 && self.half_width_m.is_finite()) {
+            return (area, 0.0);
+        }
+        let shared = shared.min(path_xy.len()).min(self.len);
+        // The first suffix start inside the shared tail; the head runs up to it.
+        let tail = self.len - shared;
+        let j = tail.div_ceil(Self::CHUNK);
+        let Some(suffix) = self.suffixes.get(j) else {
+            return (
+                area,
+                covered_fraction(&area_poly, area, &footprint(path_xy, self.half_width_m)),
+            );
+        };
+        let head_end = path_xy.len() - shared + (j * Self::CHUNK - tail);
+        let head = footprint(&path_xy[..=head_end], self.half_width_m);
+        (
+            area,
+            covered_fraction(&area_poly, area, &union(head, suffix)),
+        )
+    }
+
+    /// Vertices held (for memory accounting: 16 bytes each).
+    pub fn vertices(&self) -> usize {
+        self.suffixes
+            .iter()
+            .flat_map(|m| &m.0)
+            .map(|p| p.exterior().0.len() + p.interiors().iter().map(|r| r.0.len()).sum::<usize>())
+            .sum()
+    }
 }
 
 /// Length of the polyline `path_xy` lying outside the polygon, and its total length

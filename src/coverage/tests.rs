@@ -653,6 +653,59 @@ proptest! {
     }
 }
 
+#[test]
+fn suffix_footprints_give_the_coverage_of_a_new_head_on_an_old_tail() {
+    let poly = rect(400.0, 300.0);
+    // The zigzag resampled every 2 m, as dense as a flown path.
+    let line = zigzag(&poly, 20.0, 60.0).polyline(2.0);
+    let mut old = vec![line[0]];
+    for w in line.windows(2) {
+        let steps = ((w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]) / 2.0)
+            .ceil()
+            .max(1.0);
+        for k in 1..=steps as usize {
+            let t = k as f64 / steps;
+            old.push([
+                w[0][0] + t * (w[1][0] - w[0][0]),
+                w[0][1] + t * (w[1][1] - w[0][1]),
+            ]);
+        }
+    }
+    let chunk = SuffixFootprints::CHUNK;
+    assert!(old.len() > 4 * chunk, "{} points", old.len());
+    let held = SuffixFootprints::new(&old, 30.0);
+    for cut in [
+        0,
+        1,
+        chunk - 1,
+        chunk,
+        chunk + 1,
+        old.len() / 2,
+        old.len() - 2,
+        old.len() - 1,
+    ] {
+        // A detour from outside the area, then the old path from `cut` on.
+        let mut path = vec![[-10.0, -10.0], [50.0, 150.0]];
+        path.extend_from_slice(&old[cut..]);
+        let (area, f) = held.coverage(&poly, &path, old.len() - cut);
+        let (whole_area, whole) = footprint_coverage(&poly, &path, 30.0);
+        assert_eq!(area, whole_area);
+        // Only where the chunks are simplified differs (1 % of the half width).
+        assert!((f - whole).abs() < 1e-3, "cut {cut}: {f} against {whole}");
+    }
+    // Nothing shared, or the whole held path: the same as the whole footprint.
+    let path = vec![[0.0, 0.0], [400.0, 300.0]];
+    assert_eq!(
+        held.coverage(&poly, &path, 0),
+        footprint_coverage(&poly, &path, 30.0)
+    );
+    let (_, f) = held.coverage(&poly, &old, old.len());
+    assert!((f - footprint_coverage(&poly, &old, 30.0).1).abs() < 1e-3);
+    // A degenerate half width covers nothing, as footprint_coverage.
+    let none = SuffixFootprints::new(&old, 0.0);
+    assert_eq!(none.coverage(&poly, &old, old.len()), (120_000.0, 0.0));
+}
+
 proptest! {
     // The geo buffer is slower: fewer cases.
     #![proptest_config(ProptestConfig::with_cases(48))]

@@ -86,6 +86,71 @@ pub fn simplify_path(
     simplify(map, path, flight_level_m, tolerance_m, true)
 }
 
+/// Waypoints of `path` when its last `shared` points are the last ones of
+/// `old_path`, already simplified to `old` (a replan splices a new head onto the
+/// old path): the head is simplified up to the first old waypoint in the shared
+/// tail, and the old waypoints from there on are kept after a check on `map`.
+///
+/// Gives what [`simplify_path`] guarantees: every kept old segment is walked again
+/// cell by cell on `map` (which may hold new obstacles), and the deviation of its
+/// dense points is measured again. The ground is the same in both maps, so the
+/// flight-level samples still hold. Any kept segment that is no longer free, or an
+/// `old` made for another path or tolerance, gives the whole [`simplify_path`].
+pub fn splice(
+    map: &Map,
+    path: &[[f64; 3]],
+    shared: usize,
+    old_path: &[[f64; 3]],
+    old: &Waypoints,
+    flight_level_m: f64,
+    tolerance_m: f64,
+) -> Waypoints {
+    let full = || simplify_path(map, path, flight_level_m, tolerance_m);
+    let (n, old_len) = (path.len(), old_path.len());
+    let shared = shared.min(n).min(old_len);
+    let same_old = old.dense_points == old_len
+        && old.tolerance_m == tolerance_m.max(0.0)
+        && old.path_indices.len() == old.points.len()
+        && old.path_indices.last() == Some(&(old_len.wrapping_sub(1)));
+    if shared == 0 || !same_old {
+        return full();
+    }
+    let tail = old_len - shared;
+    let Some(q) = old.path_indices.iter().position(|&k| k >= tail) else {
+        return full();
+    };
+    let to_new = |k: usize| n - shared + (k - tail);
+    let mut max_deviation = 0.0f64;
+    let mut blocked_steps = 0;
+    for w in old.path_indices[q..].windows(2) {
+        let (i, j) = (w[0], w[1]);
+        let (a, b) = (old_path[i], old_path[j]);
+        if first_blocked(map, a, b).is_some() {
+            if j != i + 1 {
+                return full();
+            }
+            blocked_steps += 1;
+        }
+        for p in &old_path[i + 1..j] {
+            max_deviation = max_deviation.max(distance_to_segment(*p, a, b));
+        }
+    }
+    let mut out = simplify(
+        map,
+        &path[..=to_new(old.path_indices[q])],
+        flight_level_m,
+        tolerance_m,
+        true,
+    );
+    out.points.extend_from_slice(&old.points[q + 1..]);
+    out.path_indices
+        .extend(old.path_indices[q + 1..].iter().map(|&k| to_new(k)));
+    out.dense_points = n;
+    out.max_deviation_m = out.max_deviation_m.max(max_deviation);
+    out.blocked_steps += blocked_steps;
+    out
+}
+
 /// Douglas–Peucker, with or without the map guard (without: for the tests to show
 /// what the guard changes).
 fn simplify(
@@ -278,6 +343,63 @@ mod tests {
 
     fn flat_map() -> Map {
         Map::new(40, 10, 20, 10.0, 0.0, vec![50.0; 400]).unwrap()
+    }
+
+    #[test]
+    fn a_spliced_path_keeps_the_old_waypoints_of_its_tail_while_they_stay_free() {
+        let map = ridge_map();
+        // The old path crosses the ridge; a new head joins it at the ridge's foot.
+        let old: Vec<[f64; 3]> = (0..=140)
+            .map(|k| {
+                let x = 20.0 + 2.5 * k as f64;
+                [x, 45.0, map.ground(x, 45.0) + 10.0]
+            })
+            .collect();
+        let mut old_w = simplify_path(&map, &old, 10.0, 2.5);
+        let tail = 40;
+        // One more old waypoint in the tail than simplifying needs: still valid, and
+        // the mark that the tail's waypoints were kept rather than recomputed.
+        let extra = old_w.path_indices.iter().position(|&k| k > 120).unwrap();
+        assert!(old_w.path_indices[extra - 1] < 119);
+        old_w.path_indices.insert(extra, 119);
+        old_w.points.insert(extra, old[119]);
+        let mut path: Vec<[f64; 3]> = (0..10)
+            .map(|k| [30.0 + 5.0 * k as f64, 75.0 - 3.0 * k as f64, 60.0])
+            .collect();
+        path.extend_from_slice(&old[tail..]);
+        let shared = old.len() - tail;
+        let w = splice(&map, &path, shared, &old, &old_w, 10.0, 2.5);
+        let full = simplify_path(&map, &path, 10.0, 2.5);
+        let at = |k: usize| k - tail + 10;
+        assert!(w.path_indices.contains(&at(119)) && !full.path_indices.contains(&at(119)));
+        // Apart from it, the same as simplifying the whole new path.
+        let mut without = w.clone();
+        let n = without
+            .path_indices
+            .iter()
+            .position(|&k| k == at(119))
+            .unwrap();
+        without.path_indices.remove(n);
+        without.points.remove(n);
+        assert_eq!(without.path_indices, full.path_indices);
+        assert_eq!(without.points, full.points);
+        assert_eq!(
+            (w.dense_points, w.blocked_steps),
+            (path.len(), full.blocked_steps)
+        );
+        assert!(w.max_deviation_m <= 2.5);
+        // A new obstacle across the tail's long segment: the tail is simplified again.
+        let mut blocked = map.clone();
+        blocked.add_obstacle(crate::terrain::Obstacle {
+            polygon: vec![[300.0, 0.0], [305.0, 0.0], [305.0, 100.0], [300.0, 100.0]],
+            top_m: 200.0,
+        });
+        let w = splice(&blocked, &path, shared, &old, &old_w, 10.0, 2.5);
+        assert_eq!(w, simplify_path(&blocked, &path, 10.0, 2.5));
+        // Waypoints of another path are not used.
+        let other = simplify_path(&map, &old[..100], 10.0, 2.5);
+        let w = splice(&map, &path, shared, &old, &other, 10.0, 2.5);
+        assert_eq!(w, simplify_path(&map, &path, 10.0, 2.5));
     }
 
     /// A map with a ridge across x ≈ 200 m: ground 50 m, the ridge's centre column 120 m.

@@ -8,5 +8,5 @@ pub mod store;
 mod time;
 
 pub use pool::{Pool, Rejected};
-pub use store::{Failure, JobSettings, JobSnapshot, JobStatus, Jobs, Progress, RunError};
+pub use store::{Failure, JobSettings, JobSnapshot, JobStatus, Jobs, Planned, Progress, RunError};
 pub use time::rfc3339;

@@ -21,6 +21,8 @@ use uuid::Uuid;
 use super::pool::{Pool, Rejected};
 use crate::control::{Control, Stage};
 use crate::plan::{PlanError, PlanResult};
+use crate::replan::HeldPlan;
+use crate::request::{PlanRequest, Problem};
 
 /// Where a job is in its life.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, ToSchema)]
@@ -154,12 +156,46 @@ pub struct JobSettings {
     pub max_finished: usize,
     /// Longest run of one plan.
     pub time_limit: Duration,
+    /// Most memory (bytes) the finished jobs may hold for replans ([`HeldPlan`]):
+    /// past it, the oldest jobs keep only their result, and a replan of them parses
+    /// the map again.
+    pub held_bytes: usize,
+}
+
+impl JobSettings {
+    /// The settings a service configuration asks for.
+    pub fn from_config(config: &crate::config::Config) -> Self {
+        Self {
+            workers: config.worker_count(),
+            queue_size: config.queue_size,
+            ttl: config.job_ttl,
+            max_finished: config.max_finished_jobs,
+            time_limit: config.job_time_limit,
+            held_bytes: config.held_plans_mib.saturating_mul(1 << 20),
+        }
+    }
+}
+
+/// What a job's work gives: its result and, for a plan that replans may reuse, the
+/// request and its parsed form.
+pub struct Planned {
+    /// The result.
+    pub result: PlanResult,
+    /// Kept (within [`JobSettings::held_bytes`]) to build a [`HeldPlan`].
+    pub keep: Option<(PlanRequest, Problem)>,
+}
+
+impl From<PlanResult> for Planned {
+    fn from(result: PlanResult) -> Self {
+        Self { result, keep: None }
+    }
 }
 
 struct Entry {
     snapshot: JobSnapshot,
     cancel: Arc<AtomicBool>,
     finished_instant: Option<Instant>,
+    held: Option<(Arc<HeldPlan>, usize)>,
 }
 
 #[derive(Default)]
@@ -167,6 +203,39 @@ struct Store {
     jobs: HashMap<Uuid, Entry>,
     /// Finished jobs, oldest first: eviction by count and by age reads from the front.
     finished: VecDeque<Uuid>,
+    /// Bytes of the [`HeldPlan`]s kept.
+    held_bytes: usize,
+}
+
+impl Store {
+    fn remove(&mut self, id: &Uuid) {
+        if let Some(e) = self.jobs.remove(id) {
+            self.held_bytes -= e.held.map_or(0, |(_, b)| b);
+        }
+    }
+
+    /// Keep `held` for `id` within `budget` bytes, dropping the held plans of the
+    /// oldest finished jobs first; a plan larger than the budget is not kept.
+    fn hold(&mut self, id: Uuid, held: HeldPlan, budget: usize) {
+        let bytes = held.bytes();
+        if bytes > budget || !self.jobs.contains_key(&id) {
+            return;
+        }
+        let mut oldest = 0;
+        while self.held_bytes + bytes > budget && oldest < self.finished.len() {
+            let old = self.finished[oldest];
+            oldest += 1;
+            if let Some((_, b)) = self.jobs.get_mut(&old).and_then(|e| e.held.take()) {
+                self.held_bytes -= b;
+            }
+        }
+        if self.held_bytes + bytes <= budget {
+            if let Some(e) = self.jobs.get_mut(&id) {
+                self.held_bytes += bytes;
+                e.held = Some((Arc::new(held), bytes));
+            }
+        }
+    }
 }
 
 /// The job store and its pool.
@@ -211,9 +280,9 @@ impl Jobs {
     }
 
     /// Queue a plan as a job; `work` runs on a worker with the job's [`Control`].
-    pub fn submit(
+    pub fn submit<O: Into<Planned>>(
         self: &Arc<Self>,
-        work: impl FnOnce(&Control) -> Result<PlanResult, PlanError> + Send + 'static,
+        work: impl FnOnce(&Control) -> Result<O, PlanError> + Send + 'static,
     ) -> Result<JobSnapshot, Rejected> {
         let id = Uuid::new_v4();
         let cancel = Arc::new(AtomicBool::new(false));
@@ -234,6 +303,7 @@ impl Jobs {
                 snapshot: snapshot.clone(),
                 cancel: Arc::clone(&cancel),
                 finished_instant: None,
+                held: None,
             },
         );
         let me = Arc::downgrade(self);
@@ -243,18 +313,18 @@ impl Jobs {
             }
         });
         if let Err(e) = submitted {
-            self.store().jobs.remove(&id);
+            self.store().remove(&id);
             return Err(e);
         }
         metrics::counter!("fm2cover_jobs_submitted_total").increment(1);
         Ok(snapshot)
     }
 
-    fn execute_job(
+    fn execute_job<O: Into<Planned>>(
         self: &Arc<Self>,
         id: Uuid,
         cancel: Arc<AtomicBool>,
-        work: impl FnOnce(&Control) -> Result<PlanResult, PlanError>,
+        work: impl FnOnce(&Control) -> Result<O, PlanError>,
     ) {
         {
             let mut store = self.store();
@@ -279,7 +349,26 @@ impl Jobs {
                     }
                 }
             });
-        let outcome = self.guarded(&control, work);
+        let outcome = self.guarded(&control, |c| work(c).map(Into::into));
+        // What replans reuse is built before the result shows, so that a replan
+        // naming a succeeded job always finds it (within the memory budget).
+        let mut held = None;
+        let outcome = outcome.map(|Planned { result, keep }| {
+            let result = Arc::new(result);
+            if let Some((request, problem)) = keep.filter(|_| self.settings.held_bytes > 0) {
+                let r = Arc::clone(&result);
+                match catch_unwind(AssertUnwindSafe(|| HeldPlan::new(request, problem, r))) {
+                    Ok(h) => {
+                        metrics::histogram!("fm2cover_held_plan_build_seconds")
+                            .record(h.build_ms() / 1e3);
+                        held = Some(h);
+                    }
+                    // The plan stands; only its replans will parse the map again.
+                    Err(_) => tracing::error!(job = %id, "building the held plan panicked"),
+                }
+            }
+            result
+        });
         let mut store = self.store();
         let Some(e) = store.jobs.get_mut(&id) else {
             return;
@@ -289,7 +378,7 @@ impl Jobs {
             Ok(result) => {
                 s.status = JobStatus::Succeeded;
                 s.progress = Progress::new(Stage::Done, 1.0);
-                s.result = Some(Arc::new(result));
+                s.result = Some(result);
             }
             Err(RunError::Failed(f)) => {
                 s.status = JobStatus::Failed;
@@ -304,6 +393,9 @@ impl Jobs {
         // The outcome is in the log too: a job that ends while the service shuts
         // down may have nobody left to poll it.
         tracing::info!(job = %id, status = s.status.as_str(), "job finished");
+        if let Some(h) = held {
+            store.hold(id, h, self.settings.held_bytes);
+        }
         self.finish(&mut store, id);
     }
 
@@ -357,7 +449,7 @@ impl Jobs {
         store.finished.push_back(id);
         while store.finished.len() > self.settings.max_finished {
             if let Some(old) = store.finished.pop_front() {
-                store.jobs.remove(&old);
+                store.remove(&old);
             }
         }
     }
@@ -400,6 +492,22 @@ impl Jobs {
     /// The job `id`, if it is known.
     pub fn get(&self, id: Uuid) -> Option<JobSnapshot> {
         self.store().jobs.get(&id).map(|e| e.snapshot.clone())
+    }
+
+    /// The job `id` and, once built and while within the memory budget, what
+    /// replans of it reuse.
+    pub fn get_held(&self, id: Uuid) -> Option<(JobSnapshot, Option<Arc<HeldPlan>>)> {
+        self.store().jobs.get(&id).map(|e| {
+            (
+                e.snapshot.clone(),
+                e.held.as_ref().map(|(h, _)| Arc::clone(h)),
+            )
+        })
+    }
+
+    /// Bytes held for replans (see [`JobSettings::held_bytes`]).
+    pub fn held_bytes(&self) -> usize {
+        self.store().held_bytes
     }
 
     /// Cancel `id`: a queued job is cancelled at once, a running one stops at its
@@ -454,7 +562,7 @@ impl Jobs {
                 break;
             }
             store.finished.pop_front();
-            store.jobs.remove(&id);
+            store.remove(&id);
             dropped += 1;
         }
         dropped
@@ -529,6 +637,7 @@ mod tests {
             ttl: Duration::from_secs(60),
             max_finished: 3,
             time_limit: Duration::from_secs(30),
+            held_bytes: 64 << 20,
         }
     }
 
@@ -545,6 +654,69 @@ mod tests {
 
     fn example_plan(c: &Control) -> Result<PlanResult, PlanError> {
         crate::plan::plan(&crate::examples::paper(), &Limits::default(), c)
+    }
+
+    fn example_kept(c: &Control) -> Result<Planned, PlanError> {
+        let request = crate::examples::paper();
+        let (result, problem) = crate::plan::plan_and_keep(&request, &Limits::default(), c)?;
+        Ok(Planned {
+            result,
+            keep: Some((request, problem)),
+        })
+    }
+
+    #[tokio::test]
+    async fn held_plans_stay_within_their_memory_budget_and_leave_with_their_jobs() {
+        let one = {
+            let (result, problem) = crate::plan::plan_and_keep(
+                &crate::examples::paper(),
+                &Limits::default(),
+                &Control::new(),
+            )
+            .unwrap();
+            HeldPlan::new(crate::examples::paper(), problem, Arc::new(result)).bytes()
+        };
+        assert!(one > 118 * 87 * 24, "{one} bytes");
+        // Room for one and a half: the second job's plan pushes the first one's out.
+        let jobs = Jobs::new(JobSettings {
+            held_bytes: one + one / 2,
+            ..settings()
+        })
+        .unwrap();
+        let a = jobs.submit(example_kept).unwrap().id;
+        wait_terminal(&jobs, a).await;
+        let (snapshot, held) = jobs.get_held(a).unwrap();
+        assert_eq!(snapshot.status, JobStatus::Succeeded);
+        assert!(held.is_some(), "held as soon as it shows as succeeded");
+        assert_eq!(jobs.held_bytes(), one);
+        let b = jobs.submit(example_kept).unwrap().id;
+        wait_terminal(&jobs, b).await;
+        assert!(jobs.get_held(a).unwrap().1.is_none(), "the oldest gave way");
+        assert!(
+            jobs.get_held(a).unwrap().0.result.is_some(),
+            "its result stays"
+        );
+        assert!(jobs.get_held(b).unwrap().1.is_some());
+        assert_eq!(jobs.held_bytes(), one);
+        // Three more finished jobs evict b (3 kept): its bytes go with it.
+        for _ in 0..3 {
+            let s = jobs
+                .submit(|_| Err::<PlanResult, _>(PlanError::Cancelled))
+                .unwrap();
+            wait_terminal(&jobs, s.id).await;
+        }
+        assert!(jobs.get(b).is_none());
+        assert_eq!(jobs.held_bytes(), 0);
+        // A budget of 0 keeps nothing.
+        let none = Jobs::new(JobSettings {
+            held_bytes: 0,
+            ..settings()
+        })
+        .unwrap();
+        let c = none.submit(example_kept).unwrap().id;
+        wait_terminal(&none, c).await;
+        assert!(none.get_held(c).unwrap().1.is_none());
+        assert_eq!(none.held_bytes(), 0);
     }
 
     #[test]
@@ -570,7 +742,9 @@ mod tests {
     #[tokio::test]
     async fn a_panic_fails_its_job_and_the_next_job_succeeds() {
         let jobs = Jobs::new(settings()).unwrap();
-        let bad = jobs.submit(|_| panic!("a bug in the planner")).unwrap();
+        let bad = jobs
+            .submit(|_| -> Result<PlanResult, _> { panic!("a bug in the planner") })
+            .unwrap();
         let good = jobs.submit(example_plan).unwrap();
         let bad = wait_terminal(&jobs, bad.id).await;
         assert_eq!(bad.status, JobStatus::Failed);
@@ -590,7 +764,9 @@ mod tests {
         .unwrap();
         let mut ids = Vec::new();
         for _ in 0..5 {
-            let s = jobs.submit(|_| Err(PlanError::Cancelled)).unwrap();
+            let s = jobs
+                .submit(|_| Err::<PlanResult, _>(PlanError::Cancelled))
+                .unwrap();
             ids.push(s.id);
             wait_terminal(&jobs, s.id).await;
         }
@@ -609,7 +785,7 @@ mod tests {
         let blocker = jobs
             .submit(move |_| {
                 gate_rx.recv().ok();
-                Err(PlanError::Cancelled)
+                Err::<PlanResult, _>(PlanError::Cancelled)
             })
             .unwrap();
         let ran = Arc::new(AtomicBool::new(false));

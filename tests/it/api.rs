@@ -1058,7 +1058,19 @@ async fn replan_reuses_a_held_plan_and_names_an_obstacle_that_closes_the_corrido
     let v: Value = r.json().await.unwrap();
     assert_eq!(status, 200, "{v}");
     assert_eq!(v["changes"]["reused_plan"], true);
+    // Built before the job showed as succeeded: the parsed map is reused too.
+    assert_eq!(v["changes"]["reused_map"], true);
     assert!(v["changes"]["added_length_m"].as_f64().unwrap() > 0.0);
+    // Another angle than the held plan's is refused, naming the field.
+    let mut other = body.clone();
+    other["alpha_deg"] = json!(plan["alpha_deg"].as_f64().unwrap() + 5.0);
+    let p = problem(
+        app.post_json("/v1/replan", &other).await,
+        422,
+        "invalid-request",
+    )
+    .await;
+    assert_eq!(first_error(&p).0, "/alpha_deg", "{p}");
     assert_eq!(v["path"][0], pos);
     assert_eq!(v["path"].as_array().unwrap().last(), path.last());
     // The same replan as GeoJSON.

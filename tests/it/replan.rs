@@ -3,8 +3,9 @@
 use std::sync::OnceLock;
 
 use fm2cover::control::Control;
+use fm2cover::export::waypoints::{distance_to_segment, first_blocked, simplify_path};
 use fm2cover::plan::{plan, PlanError, PlanResult};
-use fm2cover::replan::{replan, NewObstacle, PositionSpec, ReplanRequest};
+use fm2cover::replan::{replan, replan_held, HeldPlan, NewObstacle, PositionSpec, ReplanRequest};
 use fm2cover::request::Limits;
 
 fn planned() -> &'static PlanResult {
@@ -231,4 +232,106 @@ fn bad_positions_and_expired_obstacles() {
     .unwrap();
     assert_eq!(r.changes.obstacles_used, 0);
     assert!(r.changes.leaves_old_at.is_none());
+}
+
+/// The example held as a job holds it: parsed map, zigzag, arc lengths, footprints.
+fn held() -> &'static HeldPlan {
+    static HELD: OnceLock<HeldPlan> = OnceLock::new();
+    HELD.get_or_init(|| {
+        let ex = fm2cover::examples::paper();
+        let problem = ex.parse(&Limits::default()).unwrap();
+        HeldPlan::new(ex, problem, std::sync::Arc::new(planned().clone()))
+    })
+}
+
+#[test]
+fn a_held_job_replans_to_the_same_path_without_parsing_the_map_again() {
+    let limits = Limits::default();
+    for (at, obstacles) in [
+        (0.4, vec![tower(0.5, 15.0, 60.0)]),
+        (0.2, vec![tower(0.3, 10.0, 40.0), tower(0.7, 15.0, 60.0)]),
+        (0.6, vec![]),
+    ] {
+        let req = request(at, obstacles.clone());
+        let with_result = replan(&req, &limits, &Control::new(), Some(planned())).unwrap();
+        let with_job = replan_held(&req, &limits, &Control::new(), held()).unwrap();
+        assert!(with_job.changes.reused_map && !with_result.changes.reused_map);
+        assert_eq!(with_job.plan.path, with_result.plan.path, "at {at}");
+        let mut expected = with_result.changes;
+        expected.reused_map = true;
+        expected.old_path_ms = with_job.changes.old_path_ms;
+        assert_eq!(with_job.changes, expected, "at {at}");
+
+        // Coverage from the held suffix footprints against the whole footprint of the
+        // new path: the two differ only by where each simplifies (1 % of D/2).
+        let (cj, cr) = (
+            with_job.plan.coverage.covered_fraction,
+            with_result.plan.coverage.covered_fraction,
+        );
+        assert!((cj - cr).abs() < 1e-3, "at {at}: {cj} against {cr}");
+
+        // The spliced waypoints keep simplify_path's guarantees on the new map.
+        let base = fm2cover::request::PlanRequest {
+            map: req.map.clone(),
+            area: req.area.clone(),
+            params: req.params.clone(),
+        };
+        let mut map = base.parse(&limits).unwrap().map;
+        for o in &obstacles {
+            map.add_obstacle(fm2cover::terrain::Obstacle {
+                polygon: o.polygon.clone(),
+                top_m: o.top_m,
+            });
+        }
+        let (path, w) = (&with_job.plan.path, &with_job.plan.waypoints);
+        assert_eq!(w.dense_points, path.len());
+        assert_eq!(w.path_indices.first(), Some(&0));
+        assert_eq!(w.path_indices.last(), Some(&(path.len() - 1)));
+        let tolerance = w.tolerance_m;
+        let mut worst = 0.0f64;
+        for (pair, seg) in w.path_indices.windows(2).zip(w.points.windows(2)) {
+            let (i, j) = (pair[0], pair[1]);
+            assert!(i < j);
+            assert_eq!((seg[0], seg[1]), (path[i], path[j]));
+            if j > i + 1 {
+                assert!(
+                    first_blocked(&map, seg[0], seg[1]).is_none(),
+                    "at {at}: {i}–{j}"
+                );
+            }
+            for q in &path[i + 1..j] {
+                worst = worst.max(distance_to_segment(*q, seg[0], seg[1]));
+            }
+        }
+        assert!(worst <= tolerance + 1e-9, "at {at}: {worst}");
+        assert!((worst - w.max_deviation_m).abs() < 1e-9, "at {at}");
+        // As many waypoints as simplifying the whole new path, within a few.
+        let full = simplify_path(&map, path, 10.0, tolerance);
+        let (a, b) = (w.points.len() as f64, full.points.len() as f64);
+        assert!((a - b).abs() <= 0.05 * b + 3.0, "at {at}: {a} against {b}");
+    }
+}
+
+#[test]
+fn a_held_job_refuses_a_request_for_another_map_area_parameters_or_angle() {
+    let limits = Limits::default();
+    let base = request(0.4, vec![tower(0.5, 15.0, 60.0)]);
+    let pointer = |req: &ReplanRequest| match replan_held(req, &limits, &Control::new(), held()) {
+        Err(PlanError::Invalid(e)) => e.0[0].pointer.clone(),
+        other => panic!("expected a 422, got {other:?}"),
+    };
+    let mut r = base.clone();
+    r.alpha_deg += 1.0;
+    assert_eq!(pointer(&r), "/alpha_deg");
+    let mut r = base.clone();
+    r.map.synthetic.as_mut().unwrap().seed += 1;
+    assert_eq!(pointer(&r), "/map");
+    let mut r = base.clone();
+    r.area.polygon.as_mut().unwrap()[0][0] += 1.0;
+    assert_eq!(pointer(&r), "/area");
+    let mut r = base.clone();
+    r.params.band_spacing_m = Some(70.0);
+    assert_eq!(pointer(&r), "/params");
+    // The same request is fine.
+    assert!(replan_held(&base, &limits, &Control::new(), held()).is_ok());
 }

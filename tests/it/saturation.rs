@@ -108,14 +108,7 @@ async fn a_job_over_the_time_limit_fails_with_a_clear_error_and_frees_its_worker
 /// The application around a [`Jobs`] the test holds too, so that it can queue work
 /// no request can express (a planner that panics).
 async fn serve_with_jobs(config: Config) -> (SocketAddr, Arc<Jobs>, reqwest::Client) {
-    let jobs = Jobs::new(JobSettings {
-        workers: config.worker_count(),
-        queue_size: config.queue_size,
-        ttl: config.job_ttl,
-        max_finished: config.max_finished_jobs,
-        time_limit: config.job_time_limit,
-    })
-    .unwrap();
+    let jobs = Jobs::new(JobSettings::from_config(&config)).unwrap();
     let state = AppState {
         jobs: Arc::clone(&jobs),
         limits: config.limits(),
@@ -154,7 +147,9 @@ async fn a_job_that_panics_fails_alone_and_the_others_finish() {
     // Before, the bug, after: all on the one worker, in this order.
     let before = submit(slow_example(50, 2000)).await;
     let bug = jobs
-        .submit(|_| panic!("injected planner bug: secret detail"))
+        .submit(|_| -> Result<fm2cover::plan::PlanResult, _> {
+            panic!("injected planner bug: secret detail")
+        })
         .unwrap()
         .id
         .to_string();
