@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Fire N requests, C at a time, with curl against a running fm2cover on this machine,
 # and print throughput, p50/p95/p99 latency and the count of non-2xx answers.
+# One curl process runs every request (--parallel, up to C connections kept open),
+# so the load generator takes little of the CPU it shares with the service.
 #
 # Usage: scripts/load.sh [-n N] [-c C] [-u BASE_URL] [-p PATH] [-t SECONDS]
 #   -n  requests (default 200, at most 10000)
@@ -32,12 +34,23 @@ auth=()
 if [[ -n "${FM2COVER_TOKEN:-}" ]]; then auth=(-H "Authorization: Bearer $FM2COVER_TOKEN"); fi
 curl -fsS "${auth[@]}" "$base/v1/examples/paper" -o "$work/body.json"
 
+# One transfer per request in a curl config file; curl runs C of them at a time.
+{
+  for ((k = 1; k <= n; k++)); do
+    ((k > 1)) && echo next
+    printf 'url = "%s"\nrequest = "POST"\nheader = "Content-Type: application/json"\n' "$base$path"
+    if [[ -n "${FM2COVER_TOKEN:-}" ]]; then
+      printf 'header = "Authorization: Bearer %s"\n' "$FM2COVER_TOKEN"
+    fi
+    printf 'data-binary = "@%s"\noutput = "/dev/null"\nmax-time = 60\n' "$work/body.json"
+    printf 'write-out = "%%{http_code} %%{time_total}\\n"\n'
+  done
+} >"$work/requests.cfg"
+
 start=$(date +%s.%N)
 # One line per request: status and total time in seconds.
-seq "$n" | timeout "$budget" xargs -P "$c" -I{} \
-  curl -s -o /dev/null --max-time 60 "${auth[@]}" -X POST "$base$path" \
-    -H 'Content-Type: application/json' --data-binary @"$work/body.json" \
-    -w '%{http_code} %{time_total}\n' >"$work/out.txt" || true
+timeout "$budget" curl -s --no-progress-meter --parallel --parallel-max "$c" --parallel-immediate \
+  -K "$work/requests.cfg" >"$work/out.txt" || true
 end=$(date +%s.%N)
 
 done_n=$(wc -l <"$work/out.txt")
