@@ -294,7 +294,7 @@ impl Map {
                     .max(corner(west, north, e(iw, jn)))
                     .max(corner(east, north, e(ie, jn)));
                 let k = self.layer_of(top);
-                *cell = (k + 1).clamp(0, self.layers as i64) as u32;
+                *cell = k.saturating_add(1).clamp(0, self.layers as i64) as u32;
             }
         });
         out
