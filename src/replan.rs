@@ -2,10 +2,12 @@
 //! UAV is, around obstacles that appeared, along the rest of the zigzag.
 //!
 //! No DE runs: the band angle is the plan's. The old path is kept where nothing
-//! changed; FM² runs only on the stretch of corridor from the UAV to a point of the
-//! old path past the last column the new obstacles change (the rejoin point), with
-//! the wave stopped as soon as it reaches the UAV. The old path's suffix is spliced
-//! on after the rejoin point.
+//! changed; FM² runs only on the stretch of corridor between a point of the old path
+//! a margin before the first column the new obstacles change (or the UAV, when that
+//! is nearer) and one a margin past the last (the rejoin point), with the wave
+//! stopped as soon as it reaches the start. The old path is kept on both sides. A
+//! job held by the service also keeps its parsed map and what else a replan needs
+//! ([`HeldPlan`]), so that a replan naming it recomputes nothing else.
 
 use std::sync::Arc;
 use std::time::{Instant, SystemTime};
@@ -463,7 +465,8 @@ fn replan_with(
     // Which columns of the rest of the corridor did the new obstacles change? Only
     // columns under a new obstacle can differ, so only those are looked at.
     let rest_line = along.sub_line(progress, along.total, None);
-    let mut changed_last: Option<f64> = None;
+    // Arc lengths of the first and last changed column along the rest of the zigzag.
+    let mut changed: Option<(f64, f64)> = None;
     // Which new obstacles touch those columns: only they can close the corridor.
     let mut touching = vec![false; used.len()];
     let ring_points: Vec<[f64; 2]> = used
@@ -496,7 +499,7 @@ fn replan_with(
                     .project([(i as f64 + 0.5) * c, (j as f64 + 0.5) * c])
                     .0;
                 if s >= progress - p.corridor_radius_m {
-                    changed_last = Some(changed_last.map_or(s, |v: f64| v.max(s)));
+                    changed = Some(changed.map_or((s, s), |(a, b)| (a.min(s), b.max(s))));
                 }
             }
         }
@@ -505,7 +508,7 @@ fn replan_with(
     let t = Instant::now();
     control.report(Stage::Arrival, 0.0);
     // The new path is a new head followed by the old path from `tail_start` on.
-    let (path, rejoin, rejoin_index, tail_start, local_cells, timings) = match changed_last {
+    let (path, rejoin, rejoin_index, tail_start, local_cells, timings) = match changed {
         None => (
             std::iter::once(position)
                 .chain(old_rest.iter().skip(1).copied())
@@ -516,23 +519,48 @@ fn replan_with(
             0,
             None,
         ),
-        Some(last) => {
-            // Rejoin a corridor's width plus a band's spacing past the last change, so the
-            // wave has room to come back to the flight level.
-            let target = (last + p.corridor_radius_m + p.band_spacing_m).min(along.total);
+        Some((first, last)) => {
+            // Leave the old path a corridor's width plus a band's spacing before the
+            // first change, and rejoin it as far past the last one, so the wave has
+            // room to go round and come back to the flight level.
+            let margin = p.corridor_radius_m + p.band_spacing_m;
+            let target = (last + margin).min(along.total);
             let k = old_rest_params
                 .iter()
                 .position(|s| *s >= target)
                 .unwrap_or(old_rest.len() - 1);
             let (rejoin_point, rejoin_s) = (old_rest[k], old_rest_params[k].min(along.total));
-            let mut local = along.sub_line(progress, rejoin_s, Some([position[0], position[1]]));
+            // The old path is kept up to the leave point only if no point of it lies
+            // over a changed column (one behind the UAV along the zigzag may).
+            let leave = old_rest_params
+                .iter()
+                .take(k + 1)
+                .position(|s| *s > first - margin)
+                .unwrap_or(0)
+                .saturating_sub(1);
+            let unchanged = |q: &[f64; 3]| {
+                new_map.cell_of(*q).is_some_and(|(i, j, _)| {
+                    new_map.blocked_layers(i, j) == map.blocked_layers(i, j)
+                })
+            };
+            let leave = if old_rest[..=leave].iter().all(unchanged) {
+                leave
+            } else {
+                0
+            };
+            let (start, start_s) = if leave == 0 {
+                (position, progress)
+            } else {
+                (old_rest[leave], old_rest_params[leave])
+            };
+            let mut local = along.sub_line(start_s, rejoin_s, Some([start[0], start[1]]));
             local.push([rejoin_point[0], rejoin_point[1]]);
             let solved = fm2::solve_between(
                 &new_map,
                 &local,
                 &settings,
                 control,
-                position,
+                start,
                 rejoin_point,
                 true,
             )
@@ -548,7 +576,12 @@ fn replan_with(
                 }
                 other => fm2_error(other),
             })?;
-            let mut path = solved.points;
+            let mut path = Vec::with_capacity(leave + solved.points.len() + old_rest.len() - k);
+            if leave > 0 {
+                path.push(position);
+                path.extend_from_slice(&old_rest[1..leave]);
+            }
+            path.extend(solved.points);
             path.extend(old_rest.iter().skip(k + 1).copied());
             (
                 path,

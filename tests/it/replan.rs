@@ -126,6 +126,20 @@ fn an_obstacle_on_the_path_is_avoided_with_a_cell_of_clearance_and_the_old_path_
     );
     assert!(c.added_length_m > 0.0, "{c:?}");
     assert!(c.reused_plan && c.local_fm2_cells > 0);
+    // From the UAV the old path is kept up to a margin before the tower (a corridor
+    // radius plus a band spacing along the zigzag, 100 m): FM² starts there.
+    let kept = r.plan.path[1..]
+        .iter()
+        .take_while(|q| old.path.contains(q))
+        .count();
+    let last_kept = r.plan.path[kept];
+    let ground_distance =
+        |q: [f64; 3]| to_box([q[0], q[1], 0.0], [lo[0], lo[1], -1.0], [hi[0], hi[1], 1.0]);
+    let gap = ground_distance(last_kept);
+    assert!(
+        kept > 20 && (60.0..=160.0).contains(&gap),
+        "kept {kept} points, {gap:.1} m from the tower"
+    );
     let problem = fm2cover::examples::paper()
         .parse(&Limits::default())
         .unwrap();
