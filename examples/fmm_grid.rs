@@ -7,6 +7,9 @@
 //! `fmm_grid distance OUTDIR REPEATS`: the example's corridor W0 on the x–y grid and
 //! our velocity-map pass over it.
 //! Each writes little-endian f64/u8 files and prints one JSON line of medians (ms).
+//! `fmm_grid time first|second NX NY NZ REPEATS`: the free grid only, timed with a
+//! reused solver, printing the fastest and the median run (for comparing variants
+//! on a busy machine; nothing written).
 
 use std::time::Instant;
 
@@ -98,6 +101,37 @@ fn main() {
             let c = c.map(|v| ((v / h).floor() + 0.5) * h);
             println!("{}", solve_both(shape, h, &speed, c, out, usize_at(6)));
         }
+        Some("time") => {
+            let order = match args[2].as_str() {
+                "first" => Order::First,
+                _ => Order::Second,
+            };
+            let shape = Shape::new(usize_at(3), usize_at(4), usize_at(5));
+            let h = 10.0;
+            let speed = vec![1.0; shape.len()];
+            let c = [shape.nx, shape.ny, shape.nz].map(|n| ((n / 2) as f64 + 0.5) * h);
+            let sources = fmm::point_source(shape, h, &speed, c);
+            let problem = Problem {
+                shape,
+                h,
+                speed: &speed,
+                sources: &sources,
+            };
+            let mut solver = FastMarching::with_order(order);
+            let mut v: Vec<f64> = (0..usize_at(6).max(1))
+                .map(|_| {
+                    let t = Instant::now();
+                    std::hint::black_box(solver.solve(&problem, None, &|| false).unwrap());
+                    t.elapsed().as_secs_f64() * 1e3
+                })
+                .collect();
+            v.sort_by(f64::total_cmp);
+            println!(
+                "{{\"min_ms\": {:.3}, \"median_ms\": {:.3}}}",
+                v[0],
+                v[v.len() / 2]
+            );
+        }
         Some("fm2") => {
             let out = std::path::Path::new(&args[2]);
             let req = fm2cover::examples::paper();
@@ -149,7 +183,7 @@ fn main() {
             println!("{{\"shape\": [{w}, {h}], \"h\": {c}, \"velocity_ms\": {ms:.4}}}");
         }
         _ => {
-            eprintln!("usage: fmm_grid free NX NY NZ OUTDIR REPEATS | fm2 OUTDIR REPEATS | distance OUTDIR REPEATS");
+            eprintln!("usage: fmm_grid free NX NY NZ OUTDIR REPEATS | fm2 OUTDIR REPEATS | distance OUTDIR REPEATS | time first|second NX NY NZ REPEATS");
             std::process::exit(2);
         }
     }

@@ -8,6 +8,22 @@
 
 /// Marks a cell that is not in the heap.
 const ABSENT: u32 = u32::MAX;
+/// Marks a cell the solver is done with (accepted or blocked): never queued again.
+/// Kept in the slot array so that one load tells both whether a neighbour still
+/// needs an update and where it sits in the heap.
+const DONE: u32 = u32::MAX - 1;
+
+/// A cell's slot as read by [`TrialHeap::status`]: its place in the heap, or a mark.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Status(u32);
+
+impl Status {
+    /// Accepted or blocked: the cell takes no more updates.
+    #[inline(always)]
+    pub fn is_done(self) -> bool {
+        self.0 == DONE
+    }
+}
 
 /// Min-heap of (time, cell), with each cell's slot tracked for decrease-key.
 ///
@@ -26,17 +42,48 @@ pub(crate) struct TrialHeap {
 
 impl TrialHeap {
     /// Empty the heap for a grid of `cells` cells (at most 2³² − 1), keeping capacity.
+    #[cfg(test)]
     pub fn reset(&mut self, cells: usize) {
         self.entries.clear();
         self.slot.clear();
         self.slot.resize(cells.min(ABSENT as usize), ABSENT);
     }
 
+    /// Empty the heap for `free.len()` cells (at most 2³² − 2), keeping capacity;
+    /// cells whose `free` flag is false start done (see [`TrialHeap::status`]).
+    pub fn reset_done(&mut self, free: impl ExactSizeIterator<Item = bool>) {
+        self.entries.clear();
+        self.slot.clear();
+        self.slot
+            .extend(free.map(|f| if f { ABSENT } else { DONE }));
+    }
+
+    /// The slot of `cell`, for a later [`TrialHeap::offer`] with no heap change
+    /// in between.
+    #[inline(always)]
+    pub fn status(&self, cell: usize) -> Status {
+        Status(self.slot[cell])
+    }
+
+    /// Every queued (time, cell), in heap order.
+    pub fn queued(&self) -> impl Iterator<Item = (f64, usize)> + '_ {
+        self.entries.iter().map(|&(t, c)| (t, c as usize))
+    }
+
     /// Queue `cell` at `time`, or lower its time if it is queued already (a time
     /// that is not lower is ignored). `cell` must be below the `reset` size.
     #[inline]
+    #[cfg(test)]
     pub fn push_or_decrease(&mut self, time: f64, cell: usize) {
-        let s = self.slot[cell];
+        self.offer(time, cell, self.status(cell));
+    }
+
+    /// [`TrialHeap::push_or_decrease`] with the slot already read by
+    /// [`TrialHeap::status`]; `cell` must not be done.
+    #[inline(always)]
+    pub fn offer(&mut self, time: f64, cell: usize, status: Status) {
+        let s = status.0;
+        debug_assert!(s != DONE);
         if s == ABSENT {
             self.entries.push((time, cell as u32));
             self.sift_up(self.entries.len() - 1);
@@ -48,7 +95,19 @@ impl TrialHeap {
 
     /// Remove and return the entry of smallest time.
     #[inline]
+    #[cfg(test)]
     pub fn pop(&mut self) -> Option<(f64, usize)> {
+        self.pop_marking(ABSENT)
+    }
+
+    /// [`TrialHeap::pop`] that marks the cell done.
+    #[inline]
+    pub fn pop_done(&mut self) -> Option<(f64, usize)> {
+        self.pop_marking(DONE)
+    }
+
+    #[inline(always)]
+    fn pop_marking(&mut self, mark: u32) -> Option<(f64, usize)> {
         let last = self.entries.pop()?;
         let top = if self.entries.is_empty() {
             last
@@ -58,7 +117,7 @@ impl TrialHeap {
             self.sift_down(0);
             top
         };
-        self.slot[top.1 as usize] = ABSENT;
+        self.slot[top.1 as usize] = mark;
         Some((top.0, top.1 as usize))
     }
 
@@ -81,25 +140,39 @@ impl TrialHeap {
     }
 
     /// Move the entry at `i` down to its place, shifting the smallest child up.
+    ///
+    /// The smallest child is the first of smallest time, found by a tournament when
+    /// all four exist (the usual case): two independent compares, then one.
     #[inline]
     fn sift_down(&mut self, mut i: usize) {
         let len = self.entries.len();
         let e = self.entries[i];
         loop {
             let first = 4 * i + 1;
-            if first >= len {
-                break;
-            }
-            let end = (first + 4).min(len);
-            let mut best = first;
-            let mut best_t = self.entries[first].0;
-            for c in first + 1..end {
-                let t = self.entries[c].0;
-                if t < best_t {
-                    best = c;
-                    best_t = t;
+            let (best, best_t) = if first + 4 <= len {
+                // Index arithmetic rather than `if`s, so that the compiler emits
+                // conditional moves: these compares are coin flips for a predictor.
+                let c = &self.entries[first..first + 4];
+                let b01 = usize::from(c[1].0 < c[0].0);
+                let b23 = 2 + usize::from(c[3].0 < c[2].0);
+                let (t01, t23) = (c[b01].0, c[b23].0);
+                let right = usize::from(t23 < t01);
+                let b = b01 + right * (b23 - b01);
+                (first + b, c[b].0)
+            } else if first < len {
+                let mut best = first;
+                let mut best_t = self.entries[first].0;
+                for c in first + 1..len {
+                    let t = self.entries[c].0;
+                    if t < best_t {
+                        best = c;
+                        best_t = t;
+                    }
                 }
-            }
+                (best, best_t)
+            } else {
+                break;
+            };
             if e.0 <= best_t {
                 break;
             }

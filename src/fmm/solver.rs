@@ -58,13 +58,6 @@ pub trait EikonalSolver {
     ) -> Result<Vec<f64>, Cancelled>;
 }
 
-/// Cell states; blocked cells are marked once up front so the inner loop tests a
-/// single byte instead of the speed.
-const FAR: u8 = 0;
-const TRIAL: u8 = 1;
-const ACCEPTED: u8 = 2;
-const BLOCKED: u8 = 3;
-
 /// How often (in accepted cells, a power of two) the cancel hook is polled.
 const CANCEL_EVERY: usize = 1 << 16;
 
@@ -81,7 +74,6 @@ const CANCEL_EVERY: usize = 1 << 16;
 pub struct FastMarching {
     order: Order,
     heap: TrialHeap,
-    state: Vec<u8>,
     /// Time to cross each cell, h / F: computed in one vectorisable pass because the
     /// division in the update sat on the critical path (each cell is updated ~3 times).
     cross: Vec<f64>,
@@ -128,158 +120,227 @@ impl EikonalSolver for FastMarching {
             sources,
         } = *problem;
         let n = shape.len();
-        let mut t = vec![f64::INFINITY; n];
         // A cell size that is not a positive length makes every time meaningless:
         // report nothing reached rather than NaNs.
         // The heap stores cells as u32; a grid that large is far past any limit.
         if n == 0 || n >= u32::MAX as usize || !(h.is_finite() && h > 0.0) {
-            return Ok(t);
+            return Ok(vec![f64::INFINITY; n]);
         }
-        let (nx, ny, nz) = (shape.nx, shape.ny, shape.nz);
-        let (sy, sz) = (nx, nx * ny);
-        let dims = Dims {
-            n: [nx, ny, nz],
-            stride: [1, sy, sz],
-        };
-        let second = self.order == Order::Second;
+        let pad = Padded::new(shape);
+        if pad.len >= (u32::MAX - 1) as usize {
+            return Ok(vec![f64::INFINITY; n]);
+        }
 
+        // Time to cross each cell, INFINITY on blocked cells and on the border.
         let cross = &mut self.cross;
         cross.clear();
-        cross.extend((0..n).map(|c| match speed.get(c) {
-            Some(&f) if f.is_finite() && f > 0.0 => h / f,
-            _ => f64::INFINITY,
-        }));
-        // A tiny speed can overflow h / f to INFINITY: blocked as well.
-        let state = &mut self.state;
-        state.clear();
-        state.extend(
-            cross
-                .iter()
-                .map(|r| if r.is_finite() { FAR } else { BLOCKED }),
-        );
+        cross.resize(pad.len, f64::INFINITY);
+        for k in 0..shape.nz {
+            for j in 0..shape.ny {
+                let o = shape.index(0, j, k);
+                let p = pad.index(0, j, k);
+                let row = speed.get(o.min(speed.len())..(o + shape.nx).min(speed.len()));
+                for (c, &f) in cross[p..p + shape.nx].iter_mut().zip(row.unwrap_or(&[])) {
+                    // A tiny speed can overflow h / f to INFINITY: blocked as well.
+                    if f.is_finite() && f > 0.0 {
+                        *c = h / f;
+                    }
+                }
+            }
+        }
         let heap = &mut self.heap;
-        heap.reset(n);
+        heap.reset_done(cross.iter().map(|r| r.is_finite()));
+        // Accepted times; INFINITY on every cell not accepted yet, so the update reads
+        // its upwind neighbours without looking at their state.
+        let mut t = vec![f64::INFINITY; pad.len];
 
         for s in sources {
-            if s.index < n && state[s.index] != BLOCKED && s.time.is_finite() && s.time < t[s.index]
-            {
-                t[s.index] = s.time;
-                state[s.index] = TRIAL;
-                heap.push_or_decrease(s.time, s.index);
+            if s.index < n && s.time.is_finite() {
+                let (i, j, k) = shape.coords(s.index);
+                let p = pad.index(i, j, k);
+                let st = heap.status(p);
+                if !st.is_done() {
+                    heap.offer(s.time, p, st);
+                }
             }
         }
-
-        let mut accepted = 0usize;
-        while let Some((_, c)) = heap.pop() {
-            state[c] = ACCEPTED;
-            accepted += 1;
-            if accepted % CANCEL_EVERY == 0 && cancel() {
-                return Err(Cancelled);
+        let stop = stop.filter(|&c| c < n).map(|c| {
+            let (i, j, k) = shape.coords(c);
+            pad.index(i, j, k)
+        });
+        let (sy, sz) = (pad.sy, pad.sz);
+        match (self.order, shape.nz > 1) {
+            (Order::First, false) => {
+                march::<false, false>(&mut t, cross, heap, sy, sz, stop, cancel)
             }
-            if Some(c) == stop {
-                break;
+            (Order::First, true) => march::<false, true>(&mut t, cross, heap, sy, sz, stop, cancel),
+            (Order::Second, false) => {
+                march::<true, false>(&mut t, cross, heap, sy, sz, stop, cancel)
             }
-            let i = c % nx;
-            let j = (c / nx) % ny;
-            let k = c / sz;
-            // Neighbour (index, coordinates); bounds are checked on the popped cell's
-            // coordinates so no division happens per neighbour.
-            let mut visit = |m: usize, mi: usize, mj: usize, mk: usize| {
-                if state[m] == ACCEPTED || state[m] == BLOCKED {
-                    return;
-                }
-                let cand = update(&t, state, m, [mi, mj, mk], &dims, cross[m], second);
-                if cand < t[m] {
-                    t[m] = cand;
-                    state[m] = TRIAL;
-                    heap.push_or_decrease(cand, m);
-                }
-            };
-            if i > 0 {
-                visit(c - 1, i - 1, j, k);
-            }
-            if i + 1 < nx {
-                visit(c + 1, i + 1, j, k);
-            }
-            if j > 0 {
-                visit(c - sy, i, j - 1, k);
-            }
-            if j + 1 < ny {
-                visit(c + sy, i, j + 1, k);
-            }
-            if k > 0 {
-                visit(c - sz, i, j, k - 1);
-            }
-            if k + 1 < nz {
-                visit(c + sz, i, j, k + 1);
+            (Order::Second, true) => march::<true, true>(&mut t, cross, heap, sy, sz, stop, cancel),
+        }?;
+        // Cells still queued after an early stop keep their tentative time.
+        for (time, p) in heap.queued() {
+            t[p] = time;
+        }
+        // Drop the border in place: each row moves down, never onto a row not yet moved.
+        for k in 0..shape.nz {
+            for j in 0..shape.ny {
+                let p = pad.index(0, j, k);
+                t.copy_within(p..p + shape.nx, shape.index(0, j, k));
             }
         }
+        t.truncate(n);
+        t.shrink_to_fit();
         Ok(t)
     }
 }
 
-/// Extents and strides of the three axes; a 2D grid has extent 1 along z, which
-/// makes both z neighbours out of range without a special case.
+/// The grid with one border cell on each side (and none along z in 2D), marked
+/// blocked, so that every neighbour of a free cell is in range: the border replaces
+/// all bounds tests. One cell is enough for second order too: a cell two steps away
+/// is read only through an accepted, hence free, cell between.
 #[derive(Debug, Clone, Copy)]
-struct Dims {
-    n: [usize; 3],
-    stride: [usize; 3],
+struct Padded {
+    nx: usize,
+    ny: usize,
+    /// Layer offset of the first grid layer: 1 in 3D, 0 in 2D.
+    z0: usize,
+    sy: usize,
+    sz: usize,
+    len: usize,
 }
 
-/// The upwind quadratic update of cell `m` at `pos` from its accepted neighbours,
+impl Padded {
+    fn new(shape: Shape) -> Self {
+        let (nx, ny) = (shape.nx + 2, shape.ny + 2);
+        let z0 = usize::from(shape.nz > 1);
+        let nz = shape.nz + 2 * z0;
+        Self {
+            nx,
+            ny,
+            z0,
+            sy: nx,
+            sz: nx * ny,
+            len: nx.saturating_mul(ny).saturating_mul(nz),
+        }
+    }
+
+    /// Padded index of grid cell (i, j, k).
+    #[inline]
+    fn index(&self, i: usize, j: usize, k: usize) -> usize {
+        (i + 1) + self.nx * ((j + 1) + self.ny * (k + self.z0))
+    }
+}
+
+/// Accept cells in increasing time until the heap empties or `stop` is accepted.
+/// `t` holds accepted times (INFINITY elsewhere), `cross` h / F, on the padded grid
+/// of strides `sy`, `sz` (`sz` unused in 2D).
+#[inline(never)]
+fn march<const SECOND: bool, const D3: bool>(
+    t: &mut [f64],
+    cross: &[f64],
+    heap: &mut TrialHeap,
+    sy: usize,
+    sz: usize,
+    stop: Option<usize>,
+    cancel: &dyn Fn() -> bool,
+) -> Result<(), Cancelled> {
+    let mut accepted = 0usize;
+    while let Some((tc, c)) = heap.pop_done() {
+        t[c] = tc;
+        accepted += 1;
+        if accepted % CANCEL_EVERY == 0 && cancel() {
+            return Err(Cancelled);
+        }
+        if Some(c) == stop {
+            break;
+        }
+        let t = &*t;
+        visit::<SECOND, D3>(t, cross, heap, c - 1, sy, sz);
+        visit::<SECOND, D3>(t, cross, heap, c + 1, sy, sz);
+        visit::<SECOND, D3>(t, cross, heap, c - sy, sy, sz);
+        visit::<SECOND, D3>(t, cross, heap, c + sy, sy, sz);
+        if D3 {
+            visit::<SECOND, D3>(t, cross, heap, c - sz, sy, sz);
+            visit::<SECOND, D3>(t, cross, heap, c + sz, sy, sz);
+        }
+    }
+    Ok(())
+}
+
+/// Update neighbour `m` of a newly accepted cell unless it is done (accepted or
+/// blocked, border included), and queue the new time if it is lower.
+#[inline(always)]
+fn visit<const SECOND: bool, const D3: bool>(
+    t: &[f64],
+    cross: &[f64],
+    heap: &mut TrialHeap,
+    m: usize,
+    sy: usize,
+    sz: usize,
+) {
+    let st = heap.status(m);
+    if st.is_done() {
+        return;
+    }
+    let cand = update::<SECOND, D3>(t, m, sy, sz, cross[m]);
+    if cand < f64::INFINITY {
+        heap.offer(cand, m, st);
+    }
+}
+
+/// Upwind value along one axis of stride `s` at cell `m`: the smaller accepted
+/// neighbour a, and the (b, c) of the weighted update (see [`update`]).
+#[inline(always)]
+fn axis<const SECOND: bool>(t: &[f64], m: usize, s: usize) -> (f64, (f64, f64)) {
+    let lo = t[m - s];
+    let hi = t[m + s];
+    let (v, beyond) = if lo <= hi {
+        (lo, m.wrapping_sub(2 * s))
+    } else {
+        (hi, m + 2 * s)
+    };
+    let mut b = (v, 1.0);
+    // `beyond` is in range once `v` is finite: the cell between is accepted, so free.
+    if SECOND && v < f64::INFINITY {
+        let tq = t[beyond];
+        if tq <= v {
+            b = ((4.0 * v - tq) / 3.0, 2.25);
+        }
+    }
+    (v, b)
+}
+
+/// The upwind quadratic update of free cell `m` from its accepted neighbours,
 /// with `r = h / F` the time to cross the cell.
 ///
 /// Per axis the smaller accepted neighbour a_d counts; axes are added in increasing
 /// a_d while the solution exceeds the next a_d, solving Σ (T − a_d)² = r². With
-/// `second`, an axis whose next cell beyond a_d is accepted and not later (T₂ ≤ a_d)
+/// `SECOND`, an axis whose next cell beyond a_d is accepted and not later (T₂ ≤ a_d)
 /// uses the second-order one-sided difference (3T − 4a_d + T₂)/2h instead, i.e.
 /// Σ c_d (T − b_d)² = r² with c_d = 9/4 and b_d = (4a_d − T₂)/3 (Sethian 1999,
 /// as scikit-fmm's order 2); where that quadratic has no real root the first-order
 /// value stands.
 #[inline(always)]
-fn update(
+fn update<const SECOND: bool, const D3: bool>(
     t: &[f64],
-    state: &[u8],
     m: usize,
-    pos: [usize; 3],
-    dims: &Dims,
+    sy: usize,
+    sz: usize,
     r: f64,
-    second: bool,
 ) -> f64 {
-    let mut a = [f64::INFINITY; 3];
-    let mut b = [(f64::INFINITY, 1.0); 3];
-    for d in 0..3 {
-        let (p, n, s) = (pos[d], dims.n[d], dims.stride[d]);
-        let lo = if p > 0 && state[m - s] == ACCEPTED {
-            t[m - s]
-        } else {
-            f64::INFINITY
-        };
-        let hi = if p + 1 < n && state[m + s] == ACCEPTED {
-            t[m + s]
-        } else {
-            f64::INFINITY
-        };
-        let (v, beyond) = if lo <= hi {
-            (lo, (p >= 2).then(|| m - 2 * s))
-        } else {
-            (hi, (p + 2 < n).then(|| m + 2 * s))
-        };
-        a[d] = v;
-        b[d] = (v, 1.0);
-        if second && v < f64::INFINITY {
-            if let Some(q) = beyond {
-                if state[q] == ACCEPTED && t[q] <= v {
-                    b[d] = ((4.0 * v - t[q]) / 3.0, 2.25);
-                }
-            }
-        }
-    }
-    let first = first_order(a, r);
-    if second {
-        weighted(b, r).unwrap_or(first)
+    let (ax, bx) = axis::<SECOND>(t, m, 1);
+    let (ay, by) = axis::<SECOND>(t, m, sy);
+    let (az, bz) = if D3 {
+        axis::<SECOND>(t, m, sz)
     } else {
-        first
+        (f64::INFINITY, (f64::INFINITY, 1.0))
+    };
+    if SECOND {
+        weighted([bx, by, bz], r).unwrap_or_else(|| first_order([ax, ay, az], r))
+    } else {
+        first_order([ax, ay, az], r)
     }
 }
 
