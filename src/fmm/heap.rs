@@ -65,6 +65,18 @@ impl TrialHeap {
         Status(self.slot[cell])
     }
 
+    /// The cell of smallest time, if any (the next [`TrialHeap::pop_done`]).
+    #[inline(always)]
+    pub fn peek_cell(&self) -> Option<usize> {
+        self.entries.first().map(|e| e.1 as usize)
+    }
+
+    /// The slot array, for cache hints.
+    #[inline(always)]
+    pub fn slots(&self) -> &[u32] {
+        &self.slot
+    }
+
     /// Every queued (time, cell), in heap order.
     pub fn queued(&self) -> impl Iterator<Item = (f64, usize)> + '_ {
         self.entries.iter().map(|&(t, c)| (t, c as usize))

@@ -256,6 +256,18 @@ fn march<const SECOND: bool, const D3: bool>(
         if Some(c) == stop {
             break;
         }
+        // The next cell to accept is known now, unless one of these updates beats
+        // it: fetch its neighbourhood while this one is worked on.
+        if let Some(next) = heap.peek_cell() {
+            let offs: &[usize] = if D3 { &[sy, sz] } else { &[sy] };
+            for &o in offs {
+                for q in [next.wrapping_sub(o), next + o] {
+                    prefetch(t, q);
+                    prefetch(cross, q);
+                    prefetch(heap.slots(), q);
+                }
+            }
+        }
         let t = &*t;
         visit::<SECOND, D3>(t, cross, heap, c - 1, sy, sz);
         visit::<SECOND, D3>(t, cross, heap, c + 1, sy, sz);
@@ -267,6 +279,20 @@ fn march<const SECOND: bool, const D3: bool>(
         }
     }
     Ok(())
+}
+
+/// Hint the cache to fetch the line of `t[i]`; no effect if `i` is out of range.
+#[inline(always)]
+fn prefetch<T>(t: &[T], i: usize) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(x) = t.get(i) {
+        // SAFETY: a prefetch has no architectural effect; the address is valid.
+        unsafe {
+            std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                (x as *const T).cast(),
+            )
+        };
+    }
 }
 
 /// Update neighbour `m` of a newly accepted cell unless it is done (accepted or
@@ -294,8 +320,9 @@ fn visit<const SECOND: bool, const D3: bool>(
 /// neighbour a, and the (b, c) of the weighted update (see [`update`]).
 #[inline(always)]
 fn axis<const SECOND: bool>(t: &[f64], m: usize, s: usize) -> (f64, (f64, f64)) {
-    let lo = t[m - s];
-    let hi = t[m + s];
+    debug_assert!(m >= s && m + s < t.len());
+    // SAFETY: `m` is a free cell, so not on the border: both neighbours are in range.
+    let (lo, hi) = unsafe { (*t.get_unchecked(m - s), *t.get_unchecked(m + s)) };
     let (v, beyond) = if lo <= hi {
         (lo, m.wrapping_sub(2 * s))
     } else {
@@ -304,7 +331,9 @@ fn axis<const SECOND: bool>(t: &[f64], m: usize, s: usize) -> (f64, (f64, f64)) 
     let mut b = (v, 1.0);
     // `beyond` is in range once `v` is finite: the cell between is accepted, so free.
     if SECOND && v < f64::INFINITY {
-        let tq = t[beyond];
+        debug_assert!(beyond < t.len());
+        // SAFETY: as said just above.
+        let tq = unsafe { *t.get_unchecked(beyond) };
         if tq <= v {
             b = ((4.0 * v - tq) / 3.0, 2.25);
         }
