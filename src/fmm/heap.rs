@@ -96,12 +96,21 @@ impl TrialHeap {
     pub fn offer(&mut self, time: f64, cell: usize, status: Status) {
         let s = status.0;
         debug_assert!(s != DONE);
-        if s == ABSENT {
+        // A new or lowered time rarely passes its parent: test that here, and call
+        // the loop only when it does.
+        let i = if s == ABSENT {
             self.entries.push((time, cell as u32));
-            self.sift_up(self.entries.len() - 1);
+            self.entries.len() - 1
         } else if time < self.entries[s as usize].0 {
             self.entries[s as usize].0 = time;
-            self.sift_up(s as usize);
+            s as usize
+        } else {
+            return;
+        };
+        if i > 0 && self.entries[(i - 1) / 4].0 > time {
+            self.sift_up(i);
+        } else {
+            self.slot[cell] = i as u32;
         }
     }
 
@@ -134,7 +143,7 @@ impl TrialHeap {
     }
 
     /// Move the entry at `i` up to its place, shifting parents down into the hole.
-    #[inline]
+    #[inline(never)]
     fn sift_up(&mut self, mut i: usize) {
         let e = self.entries[i];
         while i > 0 {
