@@ -64,9 +64,16 @@ const CANCEL_EVERY: usize = 1 << 16;
 /// The classic Fast Marching Method with an indexed 4-ary heap of trial cells.
 ///
 /// Measured (release, free 118 × 87 × 40 grid, point source at the centre, on a
-/// 2-core VM shared with other builds, load ≈ 2.5): best of 7 with a reused solver
-/// 68–70 ms first order, 81–83 ms second order; ~88–100 ms through
-/// [`arrival_times`], which allocates fresh buffers (page faults). scikit-fmm: ~176 ms.
+/// 2-core VM shared with other builds, load ≈ 1–2): fastest of 15 with a reused
+/// solver (`fmm_grid time`) 51–55 ms first order, 53–56 ms second order; medians
+/// of 7 in `benches/skfmm_compare.py` 55 ms first order, 57–60 ms second order,
+/// about the same with fresh buffers. scikit-fmm in the same runs: 172–200 ms.
+/// Callgrind, one second-order solve: 412 M instructions (692 M before the padded
+/// grid, the fused slot/state array, the branch-free child pick, the prefetch).
+///
+/// What the profile shows is left: branch mispredictions (whether a neighbour is
+/// still open, which side is upwind, how many axes the quadratic takes are all
+/// near coin flips) and L2 traffic of the front, not arithmetic.
 ///
 /// Keeps its scratch buffers between solves, so reuse one instance for repeated
 /// solves on similar grids.
