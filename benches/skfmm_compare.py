@@ -17,8 +17,11 @@
 2. distance: scikit-fmm's distance() on the corridor W0 of the example against our
    velocity-map pass (a first-order 2D FMM from every cell outside W0).
 
-Prints medians over REPEATS runs and the ratios. Needs numpy and scikit-fmm (pip).
-Run: python3 benches/skfmm_compare.py [REPEATS]
+Prints medians over REPEATS runs and the ratios, and for the free grid also ROUNDS
+interleaved rounds (scikit-fmm, then ours, in each) with the median of the rounds'
+ratios: the figure to quote on a shared machine, whose slow spells otherwise fall on
+one side. Needs numpy and scikit-fmm (pip).
+Run: python3 benches/skfmm_compare.py [REPEATS [ROUNDS]]
 """
 import json
 import os
@@ -32,6 +35,7 @@ import numpy as np
 import skfmm
 
 REPEATS = int(sys.argv[1]) if len(sys.argv) > 1 else 7
+ROUNDS = int(sys.argv[2]) if len(sys.argv) > 2 else 15
 MAX_REL = 0.01
 P99_REL = 0.05
 MEAN_REL = 0.01
@@ -106,6 +110,46 @@ def compare_travel_time(name, meta, d):
     return row, ok
 
 
+def interleaved(meta, rounds):
+    """The free grid timed round by round: scikit-fmm once, then ours (second and first
+    order, each a fresh solver in one process kept running) once, so that a slow spell of this shared
+    machine weighs on both sides of a round alike. Gives the medians and the median of
+    the rounds' ratios."""
+    nx, ny, nz = meta["shape"]
+    h = meta["h"]
+    sx, sy, sz = meta["source_m"]
+    z, y, x = np.meshgrid((np.arange(nz) + 0.5) * h, (np.arange(ny) + 0.5) * h, (np.arange(nx) + 0.5) * h, indexing="ij")
+    phi = np.sqrt((x - sx) ** 2 + (y - sy) ** 2 + (z - sz) ** 2) - 1.5 * h
+    f = np.ones_like(phi)
+    sk, second, first = [], [], []
+    proc = subprocess.Popen([BIN, "rounds", str(nx), str(ny), str(nz)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+
+    def solve(order):
+        proc.stdin.write(order + "\n")
+        proc.stdin.flush()
+        return float(proc.stdout.readline())
+
+    for _ in range(rounds):
+        t = time.perf_counter()
+        skfmm.travel_time(phi, f, dx=h, order=1)
+        sk.append((time.perf_counter() - t) * 1e3)
+        second.append(solve("second"))
+        first.append(solve("first"))
+    proc.stdin.close()
+    proc.wait()
+    med = statistics.median
+    return {
+        "grid": "free, interleaved rounds",
+        "rounds": rounds,
+        "skfmm_order1_ms": round(med(sk), 2),
+        "ours_second_ms": round(med(second), 2),
+        "ours_first_ms": round(med(first), 2),
+        "ratio_second": round(med([a / b for a, b in zip(sk, second)]), 2),
+        "ratio_first": round(med([a / b for a, b in zip(sk, first)]), 2),
+        "ratio_second_range": [round(min(a / b for a, b in zip(sk, second)), 2), round(max(a / b for a, b in zip(sk, second)), 2)],
+    }
+
+
 def compare_distance(meta, d):
     nx, ny = meta["shape"]
     h = meta["h"]
@@ -142,6 +186,7 @@ def main():
         row, ok = compare_travel_time("free", meta, d)
         rows.append(row)
         all_ok &= ok
+        rows.append(interleaved(meta, ROUNDS))
     with tempfile.TemporaryDirectory() as d:
         meta = ours("fm2", d, REPEATS)
         row, ok = compare_travel_time("fm2 example", meta, d)

@@ -132,6 +132,34 @@ fn main() {
                 v[v.len() / 2]
             );
         }
+        Some("rounds") => {
+            // One fresh solve per line read ("first" or "second"), its time printed:
+            // the script interleaves these with scikit-fmm's, round by round.
+            let shape = Shape::new(usize_at(2), usize_at(3), usize_at(4));
+            let h = 10.0;
+            let speed = vec![1.0; shape.len()];
+            let c = [shape.nx, shape.ny, shape.nz].map(|n| ((n / 2) as f64 + 0.5) * h);
+            let sources = fmm::point_source(shape, h, &speed, c);
+            let problem = Problem {
+                shape,
+                h,
+                speed: &speed,
+                sources: &sources,
+            };
+            for line in std::io::stdin().lines() {
+                let order = match line.unwrap().trim() {
+                    "first" => Order::First,
+                    _ => Order::Second,
+                };
+                let t = Instant::now();
+                let times = FastMarching::with_order(order)
+                    .solve(&problem, None, &|| false)
+                    .unwrap();
+                let ms = t.elapsed().as_secs_f64() * 1e3;
+                std::hint::black_box(times);
+                println!("{ms:.3}");
+            }
+        }
         Some("fm2") => {
             let out = std::path::Path::new(&args[2]);
             let req = fm2cover::examples::paper();
@@ -183,7 +211,7 @@ fn main() {
             println!("{{\"shape\": [{w}, {h}], \"h\": {c}, \"velocity_ms\": {ms:.4}}}");
         }
         _ => {
-            eprintln!("usage: fmm_grid free NX NY NZ OUTDIR REPEATS | fm2 OUTDIR REPEATS | distance OUTDIR REPEATS | time first|second NX NY NZ REPEATS");
+            eprintln!("usage: fmm_grid free NX NY NZ OUTDIR REPEATS | fm2 OUTDIR REPEATS | distance OUTDIR REPEATS | time first|second NX NY NZ REPEATS | rounds NX NY NZ");
             std::process::exit(2);
         }
     }
