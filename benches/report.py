@@ -14,7 +14,10 @@ PAPER_TOTAL_MS = 4150.0  # the paper: DE 3.79 s + FM² 0.36 s
 
 
 def median_ms(*parts):
+    # A benchmark named "a/b" outside a group is stored as "a_b".
     path = os.path.join(CRIT, *parts, "new", "estimates.json")
+    if not os.path.exists(path):
+        path = os.path.join(CRIT, "_".join(parts), "new", "estimates.json")
     with open(path) as f:
         return json.load(f)["median"]["point_estimate"] / 1e6
 

@@ -168,7 +168,8 @@ impl HeldPlan {
         let line = zigzag.polyline(2.0);
         let params = Along::new(&line).project_path(&result.path);
         let xy: Vec<[f64; 2]> = result.path.iter().map(|q| [q[0], q[1]]).collect();
-        let footprints = coverage::SuffixFootprints::new(&xy, p.band_spacing_m / 2.0);
+        let footprints =
+            coverage::SuffixFootprints::new(problem.area.vertices(), &xy, p.band_spacing_m / 2.0);
         Self {
             request,
             problem,
@@ -650,7 +651,7 @@ fn replan_with(
     let xy: Vec<[f64; 2]> = path.iter().map(|q| [q[0], q[1]]).collect();
     let half = p.band_spacing_m / 2.0;
     let (area_m2, covered_fraction) = match held {
-        Held::Plan(h) => h.footprints.coverage(problem.area.vertices(), &xy, shared),
+        Held::Plan(h) => h.footprints.coverage(&xy, shared),
         _ => coverage::footprint_coverage(problem.area.vertices(), &xy, half),
     };
     let metrics = ms(t);

@@ -91,9 +91,12 @@ fn covered_fraction(area_poly: &Polygon, area: f64, footprint: &MultiPolygon) ->
 #[derive(Debug, Clone, Default)]
 pub struct SuffixFootprints {
     half_width_m: f64,
+    /// The area, and its size (m²); `None` when degenerate.
+    area: Option<(Polygon, f64)>,
     /// Points of the path.
     len: usize,
-    /// `suffixes[j]`: footprint of `path[j * CHUNK..]`.
+    /// `suffixes[j]`: footprint of `path[j * CHUNK..]`, clipped to the area (a replan
+    /// then clips only its head, and makes one union).
     suffixes: Vec<MultiPolygon>,
 }
 
@@ -101,44 +104,43 @@ impl SuffixFootprints {
     /// Points between the starts of two suffixes.
     pub const CHUNK: usize = 128;
 
-    /// The suffix footprints of `path_xy` for a camera half width.
-    pub fn new(path_xy: &[[f64; 2]], half_width_m: f64) -> Self {
+    /// The suffix footprints of `path_xy` over `polygon` for a camera half width.
+    pub fn new(polygon: &[[f64; 2]], path_xy: &[[f64; 2]], half_width_m: f64) -> Self {
         let len = path_xy.len();
-        if !(half_width_m > 0.0 && half_width_m.is_finite()) || len == 0 {
-            return Self {
-                half_width_m,
-                len,
-                suffixes: Vec::new(),
-            };
-        }
-        let starts = len.div_ceil(Self::CHUNK);
-        let mut suffixes = vec![MultiPolygon::new(Vec::new()); starts];
-        let mut after = MultiPolygon::new(Vec::new());
-        for j in (0..starts).rev() {
-            // Each chunk takes the next one's first point, so no step is left out.
-            let chunk = &path_xy[j * Self::CHUNK..((j + 1) * Self::CHUNK + 1).min(len)];
-            after = union(footprint(chunk, half_width_m), &after);
-            suffixes[j] = after.clone();
+        let area = to_polygon(polygon).map(|p| {
+            let a = p.unsigned_area();
+            (p, a)
+        });
+        let mut suffixes = Vec::new();
+        if let (Some((area_poly, _)), true) = (
+            &area,
+            half_width_m > 0.0 && half_width_m.is_finite() && len > 0,
+        ) {
+            let starts = len.div_ceil(Self::CHUNK);
+            suffixes = vec![MultiPolygon::new(Vec::new()); starts];
+            let mut after = MultiPolygon::new(Vec::new());
+            for j in (0..starts).rev() {
+                // Each chunk takes the next one's first point, so no step is left out.
+                let chunk = &path_xy[j * Self::CHUNK..((j + 1) * Self::CHUNK + 1).min(len)];
+                after = union(footprint(chunk, half_width_m), &after);
+                suffixes[j] = area_poly.intersection(&after);
+            }
         }
         Self {
             half_width_m,
+            area,
             len,
             suffixes,
         }
     }
 
-    /// Area and covered fraction of `polygon` (as [`footprint_coverage`]) for a path
-    /// whose last `shared` points are the last `shared` points of the held path.
-    pub fn coverage(
-        &self,
-        polygon: &[[f64; 2]],
-        path_xy: &[[f64; 2]],
-        shared: usize,
-    ) -> (f64, f64) {
-        let Some(area_poly) = to_polygon(polygon) else {
+    /// Area and covered fraction of the held polygon (as [`footprint_coverage`]) for
+    /// a path whose last `shared` points are the last `shared` points of the held path.
+    pub fn coverage(&self, path_xy: &[[f64; 2]], shared: usize) -> (f64, f64) {
+        let Some((area_poly, area)) = &self.area else {
             return (0.0, 0.0);
         };
-        let area = area_poly.unsigned_area();
+        let area = *area;
         if !(self.half_width_m > 0.0 && self.half_width_m.is_finite()) {
             return (area, 0.0);
         }
@@ -147,17 +149,18 @@ impl SuffixFootprints {
         let tail = self.len - shared;
         let j = tail.div_ceil(Self::CHUNK);
         let Some(suffix) = self.suffixes.get(j) else {
-            return (
-                area,
-                covered_fraction(&area_poly, area, &footprint(path_xy, self.half_width_m)),
-            );
+            let whole = footprint(path_xy, self.half_width_m);
+            return (area, covered_fraction(area_poly, area, &whole));
         };
         let head_end = path_xy.len() - shared + (j * Self::CHUNK - tail);
         let head = footprint(&path_xy[..=head_end], self.half_width_m);
-        (
-            area,
-            covered_fraction(&area_poly, area, &union(head, suffix)),
-        )
+        let head = if head.0.is_empty() {
+            head
+        } else {
+            area_poly.intersection(&head)
+        };
+        let covered = union(head, suffix).unsigned_area();
+        (area, (covered / area).clamp(0.0, 1.0))
     }
 
     /// Vertices held (for memory accounting: 16 bytes each).
