@@ -30,6 +30,22 @@ fn median_ms(repeats: usize, mut f: impl FnMut()) -> f64 {
     v[v.len() / 2]
 }
 
+/// The free grid of the comparison: speed 1, 10 m cells, a point source at the centre
+/// of the middle cell (so that both solvers start from the same point).
+fn free_grid(nx: usize, ny: usize, nz: usize) -> (Shape, f64, Vec<f64>, [f64; 3]) {
+    let shape = Shape::new(nx, ny, nz);
+    let h = 10.0;
+    let centre = [nx, ny, nz].map(|n| ((n / 2) as f64 + 0.5) * h);
+    (shape, h, vec![1.0; shape.len()], centre)
+}
+
+fn order_of(name: &str) -> Order {
+    match name {
+        "first" => Order::First,
+        _ => Order::Second,
+    }
+}
+
 fn write_f64(path: &std::path::Path, v: &[f64]) {
     let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
     std::fs::write(path, bytes).unwrap();
@@ -88,28 +104,13 @@ fn main() {
     let usize_at = |n: usize| args[n].parse::<usize>().expect("a count");
     match args.get(1).map(String::as_str) {
         Some("free") => {
-            let shape = Shape::new(usize_at(2), usize_at(3), usize_at(4));
+            let (shape, h, speed, c) = free_grid(usize_at(2), usize_at(3), usize_at(4));
             let out = std::path::Path::new(&args[5]);
-            let h = 10.0;
-            let speed = vec![1.0; shape.len()];
-            let c = [
-                shape.nx as f64 * h / 2.0,
-                shape.ny as f64 * h / 2.0,
-                shape.nz as f64 * h / 2.0,
-            ];
-            // Put the source on a cell centre so both solvers start from the same point.
-            let c = c.map(|v| ((v / h).floor() + 0.5) * h);
             println!("{}", solve_both(shape, h, &speed, c, out, usize_at(6)));
         }
         Some("time") => {
-            let order = match args[2].as_str() {
-                "first" => Order::First,
-                _ => Order::Second,
-            };
-            let shape = Shape::new(usize_at(3), usize_at(4), usize_at(5));
-            let h = 10.0;
-            let speed = vec![1.0; shape.len()];
-            let c = [shape.nx, shape.ny, shape.nz].map(|n| ((n / 2) as f64 + 0.5) * h);
+            let order = order_of(&args[2]);
+            let (shape, h, speed, c) = free_grid(usize_at(3), usize_at(4), usize_at(5));
             let sources = fmm::point_source(shape, h, &speed, c);
             let problem = Problem {
                 shape,
@@ -135,10 +136,7 @@ fn main() {
         Some("rounds") => {
             // One fresh solve per line read ("first" or "second"), its time printed:
             // the script interleaves these with scikit-fmm's, round by round.
-            let shape = Shape::new(usize_at(2), usize_at(3), usize_at(4));
-            let h = 10.0;
-            let speed = vec![1.0; shape.len()];
-            let c = [shape.nx, shape.ny, shape.nz].map(|n| ((n / 2) as f64 + 0.5) * h);
+            let (shape, h, speed, c) = free_grid(usize_at(2), usize_at(3), usize_at(4));
             let sources = fmm::point_source(shape, h, &speed, c);
             let problem = Problem {
                 shape,
@@ -147,10 +145,7 @@ fn main() {
                 sources: &sources,
             };
             for line in std::io::stdin().lines() {
-                let order = match line.unwrap().trim() {
-                    "first" => Order::First,
-                    _ => Order::Second,
-                };
+                let order = order_of(line.unwrap().trim());
                 let t = Instant::now();
                 let times = FastMarching::with_order(order)
                     .solve(&problem, None, &|| false)

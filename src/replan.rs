@@ -146,7 +146,7 @@ fn invalid(pointer: &str, message: impl Into<String>) -> PlanError {
 /// A finished plan kept for replanning: besides its result, what a replan of it
 /// reuses instead of recomputing (the parsed map, the zigzag, where the old path
 /// runs along it, and the footprints of the old path's suffixes). Built once when a
-/// job ends, after its result is already visible.
+/// job ends, before it shows as succeeded.
 #[derive(Debug)]
 pub struct HeldPlan {
     request: PlanRequest,
@@ -182,11 +182,6 @@ impl HeldPlan {
         }
     }
 
-    /// The held result.
-    pub fn result(&self) -> &Arc<PlanResult> {
-        &self.result
-    }
-
     /// Time it took to build what a replan reuses (ms).
     pub fn build_ms(&self) -> f64 {
         self.build_ms
@@ -212,7 +207,7 @@ impl HeldPlan {
 
 /// The old plan a replan starts from.
 #[derive(Debug, Clone, Copy)]
-pub enum Held<'a> {
+enum Held<'a> {
     /// Nothing held: the old path is an FM² of the rest of the zigzag on the old map.
     Nothing,
     /// Only a plan's result (the command line's `--plan`): its path is reused.
@@ -466,6 +461,8 @@ fn replan_with(
     // Which columns of the rest of the corridor did the new obstacles change? Only
     // columns under a new obstacle can differ, so only those are looked at.
     let rest_line = along.sub_line(progress, along.total, None);
+    let column_changed =
+        |i: usize, j: usize| new_map.blocked_layers(i, j) != map.blocked_layers(i, j);
     // Arc lengths of the first and last changed column along the rest of the zigzag.
     let mut changed: Option<(f64, f64)> = None;
     // Which new obstacles touch those columns: only they can close the corridor.
@@ -485,7 +482,7 @@ fn replan_with(
         );
         for (n, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
             let (i, j) = (cols.i0 + n % cols.shape.nx, cols.j0 + n / cols.shape.nx);
-            if new_map.blocked_layers(i, j) != map.blocked_layers(i, j) {
+            if column_changed(i, j) {
                 let cell = geo::Rect::new(
                     (i as f64 * c, j as f64 * c),
                     ((i + 1) as f64 * c, (j + 1) as f64 * c),
@@ -540,9 +537,9 @@ fn replan_with(
                 .unwrap_or(0)
                 .saturating_sub(1);
             let unchanged = |q: &[f64; 3]| {
-                new_map.cell_of(*q).is_some_and(|(i, j, _)| {
-                    new_map.blocked_layers(i, j) == map.blocked_layers(i, j)
-                })
+                new_map
+                    .cell_of(*q)
+                    .is_some_and(|(i, j, _)| !column_changed(i, j))
             };
             let leave = if old_rest[..=leave].iter().all(unchanged) {
                 leave
@@ -721,7 +718,8 @@ fn near_polyline(p: [f64; 3], line: &[[f64; 3]], within: f64, hint: &mut usize) 
     let near =
         |n: usize| crate::export::waypoints::distance_to_segment(p, line[n], line[n + 1]) <= within;
     for step in 0..segments {
-        for n in [start.checked_add(step), start.checked_sub(step)]
+        let behind = start.checked_sub(step).filter(|_| step > 0);
+        for n in [Some(start + step), behind]
             .into_iter()
             .flatten()
             .filter(|&n| n < segments)
