@@ -197,6 +197,7 @@ fn replan_mid_mission(cr: &mut Criterion) {
     let req = examples::paper();
     let limits = Limits::default();
     let (old, parsed) = plan::plan_and_keep(&req, &limits, &Control::new()).unwrap();
+    let problem_for_held = parsed.clone();
     // What a job keeps: built once when it ends, outside the timed loop.
     let held = HeldPlan::new(req.clone(), parsed, std::sync::Arc::new(old.clone()));
     let at = |f: f64| old.path[(f * old.path.len() as f64) as usize];
@@ -231,6 +232,25 @@ fn replan_mid_mission(cr: &mut Criterion) {
     assert_eq!(check_held.plan.path, check.plan.path);
     let cover = |r: &fm2cover::replan::ReplanResult| r.plan.coverage.covered_fraction;
     assert!((cover(&check_held) - cover(&check)).abs() < 1e-3);
+    // One call's stages, for the README's account of where a replan's time goes.
+    for (name, r) in [("held job", &check_held), ("result only", &check)] {
+        let t = &r.plan.timings_ms;
+        println!(
+            "replan ({name}), one call, ms: validate {:.3}, old path {:.3}, FM² {:.3} \
+             (velocity {:.3}, flight level {:.3}, arrival {:.3}, descent {:.3}) on {} cells, \
+             metrics {:.3}, total {:.3}",
+            t.validate,
+            r.changes.old_path_ms,
+            t.fm2,
+            t.velocity,
+            t.flight_level,
+            t.arrival,
+            t.descent,
+            r.changes.local_fm2_cells,
+            t.metrics,
+            t.total
+        );
+    }
 
     let problem = req.parse(&limits).unwrap();
     let p = &problem.params;
@@ -246,6 +266,17 @@ fn replan_mid_mission(cr: &mut Criterion) {
             )
             .unwrap()
         })
+    });
+    // What a job pays when it ends, to be replanned fast later.
+    group.bench_function("held_plan_build", |b| {
+        b.iter_batched(
+            || {
+                let result = std::sync::Arc::new(old.clone());
+                (req.clone(), problem_for_held.clone(), result)
+            },
+            |(request, problem, result)| HeldPlan::new(request, problem, result),
+            criterion::BatchSize::SmallInput,
+        )
     });
     group.bench_function("mid_mission_held_job", |b| {
         b.iter(|| replan_held(black_box(&rq), &limits, &Control::new(), &held).unwrap())

@@ -37,6 +37,7 @@ rows = [
     ("whole plan, built-in example", ("plan", "paper")),
     ("GeoJSON of a result", ("geojson", "paper")),
     ("full FM² (replan group)", ("replan", "full_fm2")),
+    ("held plan, built when a job ends", ("replan", "held_plan_build")),
     ("replan mid-mission, held job (plan_id)", ("replan", "mid_mission_held_job")),
     ("replan mid-mission, result only (--plan)", ("replan", "mid_mission_held_plan")),
 ]

@@ -83,9 +83,9 @@ fn covered_fraction(area_poly: &Polygon, area: f64, footprint: &MultiPolygon) ->
 /// points, built once for a held plan so that a replan, whose path is a new head
 /// followed by a suffix of the old path, buffers only its head and makes one union.
 ///
-/// Buffering is the expensive part of [`footprint_coverage`] (about 3.4 µs a
-/// simplified vertex here, against 0.07 ms for the union of two halves of a path),
-/// so the whole footprint is never rebuilt for a replan. Each suffix is the union of
+/// Buffering is the expensive part of [`footprint_coverage`] (in a probe of the
+/// example, buffering half the path took about ten times a union of two halves), so
+/// the whole footprint is never rebuilt for a replan. Each suffix is the union of
 /// the buffered chunks after it, so all of them cost one pass of buffering and one
 /// union per chunk.
 #[derive(Debug, Clone, Default)]
