@@ -585,7 +585,11 @@ fn check_extents_against_geo(poly: &[[f64; 2]], alpha: f64, d: f64) -> Result<()
         )
     };
     let area = to_geo(poly);
-    let big = 10.0 * size(poly);
+    // Wide enough to hold the polygon (its s and t spans are at most √2 · size), and
+    // no wider: geo's clipping snaps to a grid about 5e-8 of the inputs' extent, so a
+    // 10 · size rectangle put its error at the tolerance (a case where it was 5.4e-4
+    // off, the exact value 9e-12 from ours, is kept in proptest-regressions/).
+    let big = 1.5 * size(poly);
     let s_mid = dot(poly[0], u);
     let nb = strips.len();
     for (i, e) in strips.iter().enumerate() {
