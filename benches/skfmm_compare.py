@@ -20,7 +20,8 @@
 Prints medians over REPEATS runs and the ratios, and for the free grid also ROUNDS
 interleaved rounds (scikit-fmm, then ours, in each) with the median of the rounds'
 ratios: the figure to quote on a shared machine, whose slow spells otherwise fall on
-one side. Needs numpy and scikit-fmm (pip).
+one side. It also gives the ratio of the two sides' fastest rounds, an estimate of
+the ratio on a quiet machine. Needs numpy and scikit-fmm (pip).
 Run: python3 benches/skfmm_compare.py [REPEATS [ROUNDS]]
 """
 import json
@@ -147,6 +148,10 @@ def interleaved(meta, rounds):
         "ratio_second": round(med([a / b for a, b in zip(sk, second)]), 2),
         "ratio_first": round(med([a / b for a, b in zip(sk, first)]), 2),
         "ratio_second_range": [round(min(a / b for a, b in zip(sk, second)), 2), round(max(a / b for a, b in zip(sk, second)), 2)],
+        # The fastest round of each side: the least disturbed by other tenants, an
+        # estimate of the ratio on a quiet machine (not the figure the target is held to).
+        "fastest_ms": {"skfmm_order1": round(min(sk), 2), "ours_second": round(min(second), 2), "ours_first": round(min(first), 2)},
+        "ratio_of_fastest": {"second": round(min(sk) / min(second), 2), "first": round(min(sk) / min(first), 2)},
     }
 
 

@@ -73,7 +73,9 @@ const CANCEL_EVERY: usize = 1 << 16;
 ///
 /// What the profile shows is left: branch mispredictions (whether a neighbour is
 /// still open, which side is upwind, how many axes the quadratic takes are all
-/// near coin flips) and L2 traffic of the front, not arithmetic.
+/// near coin flips) and the chain from one accepted cell to the next, not memory
+/// (a grid that fits in L2 is no faster per cell). Variants measured against this
+/// one and not kept, among them a bucket queue: docs/DECISIONS.md, "FMM speed".
 ///
 /// Keeps its scratch buffers between solves, so reuse one instance for repeated
 /// solves on similar grids.
