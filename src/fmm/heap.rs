@@ -23,6 +23,12 @@ impl Status {
     pub fn is_done(self) -> bool {
         self.0 == DONE
     }
+
+    /// Never queued: no neighbour of the cell has been accepted yet.
+    #[inline(always)]
+    pub fn is_absent(self) -> bool {
+        self.0 == ABSENT
+    }
 }
 
 /// Min-heap of (time, cell), with each cell's slot tracked for decrease-key.
@@ -173,10 +179,16 @@ impl TrialHeap {
             let (best, best_t) = if first + 4 <= len {
                 // Index arithmetic rather than `if`s, so that the compiler emits
                 // conditional moves: these compares are coin flips for a predictor.
+                // The pair minima are kept as values (min instructions), not loaded
+                // again through their index: that load sat on the chain from one
+                // level to the next. The time of the winner is loaded again only
+                // for the break test below, a predicted branch, off that chain.
                 let c = &self.entries[first..first + 4];
-                let b01 = usize::from(c[1].0 < c[0].0);
-                let b23 = 2 + usize::from(c[3].0 < c[2].0);
-                let (t01, t23) = (c[b01].0, c[b23].0);
+                let (k0, k1, k2, k3) = (c[0].0, c[1].0, c[2].0, c[3].0);
+                let b01 = usize::from(k1 < k0);
+                let b23 = 2 + usize::from(k3 < k2);
+                let t01 = if k1 < k0 { k1 } else { k0 };
+                let t23 = if k3 < k2 { k3 } else { k2 };
                 let right = usize::from(t23 < t01);
                 let b = b01 + right * (b23 - b01);
                 (first + b, c[b].0)

@@ -64,18 +64,20 @@ const CANCEL_EVERY: usize = 1 << 16;
 /// The classic Fast Marching Method with an indexed 4-ary heap of trial cells.
 ///
 /// Measured (release, free 118 × 87 × 40 grid, point source at the centre, on a
-/// 2-core VM shared with other builds, load ≈ 1–2): fastest of 15 with a reused
-/// solver (`fmm_grid time`) 51–55 ms first order, 53–56 ms second order; medians
-/// of 7 in `benches/skfmm_compare.py` 55 ms first order, 57–60 ms second order,
-/// about the same with fresh buffers. scikit-fmm in the same runs: 172–200 ms.
-/// Callgrind, one second-order solve: 412 M instructions (692 M before the padded
-/// grid, the fused slot/state array, the branch-free child pick, the prefetch).
+/// 2-core VM shared with other tenants): medians of 31 interleaved rounds in
+/// `benches/skfmm_compare.py` 44–48 ms first order, 51–56 ms second order, against
+/// scikit-fmm's 169–183 ms in the same rounds (6 runs). Callgrind, one solve: 316 M
+/// instructions first order, 390 M second order (339 M and 412 M before the
+/// one-axis update of never-queued cells and the heap's min-instruction tournament;
+/// 692 M second order before the padded grid, the fused slot/state array, the
+/// branch-free child pick, the prefetch).
 ///
-/// What the profile shows is left: branch mispredictions (whether a neighbour is
-/// still open, which side is upwind, how many axes the quadratic takes are all
-/// near coin flips) and the chain from one accepted cell to the next, not memory
-/// (a grid that fits in L2 is no faster per cell). Variants measured against this
-/// one and not kept, among them a bucket queue: docs/DECISIONS.md, "FMM speed".
+/// What the profile shows is left: the heap's sift-down (a third of the time: a
+/// chain of loads and compares from each level to the next), branch mispredictions in
+/// the updates (whether a neighbour is still open, which side is upwind, how many
+/// axes the quadratic takes are all near coin flips), not memory (a grid that fits
+/// in L2 is no faster per cell). Variants measured against this one and not kept,
+/// among them a bucket queue: docs/DECISIONS.md, "FMM speed".
 ///
 /// Keeps its scratch buffers between solves, so reuse one instance for repeated
 /// solves on similar grids.
@@ -278,13 +280,13 @@ fn march<const SECOND: bool, const D3: bool>(
             }
         }
         let t = &*t;
-        visit::<SECOND, D3>(t, cross, heap, c - 1, sy, sz);
-        visit::<SECOND, D3>(t, cross, heap, c + 1, sy, sz);
-        visit::<SECOND, D3>(t, cross, heap, c - sy, sy, sz);
-        visit::<SECOND, D3>(t, cross, heap, c + sy, sy, sz);
+        visit::<SECOND, D3>(t, cross, heap, tc, c, c - 1, sy, sz);
+        visit::<SECOND, D3>(t, cross, heap, tc, c, c + 1, sy, sz);
+        visit::<SECOND, D3>(t, cross, heap, tc, c, c - sy, sy, sz);
+        visit::<SECOND, D3>(t, cross, heap, tc, c, c + sy, sy, sz);
         if D3 {
-            visit::<SECOND, D3>(t, cross, heap, c - sz, sy, sz);
-            visit::<SECOND, D3>(t, cross, heap, c + sz, sy, sz);
+            visit::<SECOND, D3>(t, cross, heap, tc, c, c - sz, sy, sz);
+            visit::<SECOND, D3>(t, cross, heap, tc, c, c + sz, sy, sz);
         }
     }
     Ok(())
@@ -304,13 +306,22 @@ fn prefetch<T>(t: &[T], i: usize) {
     }
 }
 
-/// Update neighbour `m` of a newly accepted cell unless it is done (accepted or
-/// blocked, border included), and queue the new time if it is lower.
+/// Update neighbour `m` of cell `c`, just accepted at time `tc`, unless it is done
+/// (accepted or blocked, border included), and queue the new time if it is lower.
+///
+/// A neighbour never queued before has no accepted neighbour but `c`: every cell
+/// accepted earlier queued its free neighbours. Its other axes read INFINITY, so
+/// its update is the one-axis one from `c`, computed here without reading them
+/// (with the same arithmetic as [`update`], so the time is the same to the bit).
+/// A third of all updates are of this kind.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn visit<const SECOND: bool, const D3: bool>(
     t: &[f64],
     cross: &[f64],
     heap: &mut TrialHeap,
+    tc: f64,
+    c: usize,
     m: usize,
     sy: usize,
     sz: usize,
@@ -319,7 +330,24 @@ fn visit<const SECOND: bool, const D3: bool>(
     if st.is_done() {
         return;
     }
-    let cand = update::<SECOND, D3>(t, m, sy, sz, cross[m]);
+    let r = cross[m];
+    let cand = if st.is_absent() {
+        let one_axis = tc + r;
+        if SECOND {
+            // The cell beyond `c`, seen from `m`: in range, as `c` is free.
+            let beyond = (2 * c).wrapping_sub(m);
+            debug_assert!(beyond < t.len());
+            // SAFETY: as said just above.
+            let tq = unsafe { *t.get_unchecked(beyond) };
+            let b = weighted_axis(tc, tq);
+            let none = (f64::INFINITY, 1.0);
+            weighted([b, none, none], r).unwrap_or(one_axis)
+        } else {
+            one_axis
+        }
+    } else {
+        update::<SECOND, D3>(t, m, sy, sz, r)
+    };
     if cand < f64::INFINITY {
         heap.offer(cand, m, st);
     }
@@ -343,11 +371,21 @@ fn axis<const SECOND: bool>(t: &[f64], m: usize, s: usize) -> (f64, (f64, f64)) 
         debug_assert!(beyond < t.len());
         // SAFETY: as said just above.
         let tq = unsafe { *t.get_unchecked(beyond) };
-        if tq <= v {
-            b = ((4.0 * v - tq) / 3.0, 2.25);
-        }
+        b = weighted_axis(v, tq);
     }
     (v, b)
+}
+
+/// The (b, c) of one axis in the weighted update (see [`update`]), from the upwind
+/// neighbour's time `v` and the time `tq` of the cell beyond it: second order where
+/// that cell is accepted and not later (tq ≤ v), first order otherwise.
+#[inline(always)]
+fn weighted_axis(v: f64, tq: f64) -> (f64, f64) {
+    if tq <= v {
+        ((4.0 * v - tq) / 3.0, 2.25)
+    } else {
+        (v, 1.0)
+    }
 }
 
 /// The upwind quadratic update of free cell `m` from its accepted neighbours,
