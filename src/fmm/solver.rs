@@ -1019,4 +1019,137 @@ mod tests {
             13
         );
     }
+
+    /// The solver's shortcuts against a textbook loop on random grids.
+    mod against_a_textbook_loop {
+        use super::*;
+        use proptest::prelude::*;
+        use std::cmp::Reverse;
+        use std::collections::BinaryHeap;
+
+        /// Fast marching as first written down: a state per cell, std's binary heap
+        /// with stale entries skipped instead of decrease-key, and the full update
+        /// (`update`, the scheme under test elsewhere) of every open neighbour of
+        /// each accepted cell, none of the solver's shortcuts (never-queued cells,
+        /// the indexed 4-ary heap, the prefetch).
+        fn textbook(
+            shape: Shape,
+            h: f64,
+            speed: &[f64],
+            sources: &[Source],
+            order: Order,
+        ) -> Vec<f64> {
+            let pad = Padded::new(shape);
+            let d3 = shape.nz > 1;
+            let mut cross = vec![f64::INFINITY; pad.len];
+            let mut t = vec![f64::INFINITY; pad.len];
+            let mut best = vec![f64::INFINITY; pad.len];
+            let mut heap = BinaryHeap::new();
+            for (n, &f) in speed.iter().enumerate() {
+                let (i, j, k) = shape.coords(n);
+                if f > 0.0 {
+                    cross[pad.index(i, j, k)] = h / f;
+                }
+            }
+            for s in sources {
+                let (i, j, k) = shape.coords(s.index);
+                let p = pad.index(i, j, k);
+                if s.time < best[p] {
+                    best[p] = s.time;
+                    // Non-negative times order as their bits do.
+                    heap.push(Reverse((s.time.to_bits(), p)));
+                }
+            }
+            let offs: &[usize] = if d3 {
+                &[1, pad.sy, pad.sz]
+            } else {
+                &[1, pad.sy]
+            };
+            while let Some(Reverse((bits, c))) = heap.pop() {
+                let tc = f64::from_bits(bits);
+                if t[c].is_finite() || tc > best[c] {
+                    continue;
+                }
+                t[c] = tc;
+                for &o in offs {
+                    for m in [c - o, c + o] {
+                        if t[m].is_finite() || cross[m].is_infinite() {
+                            continue;
+                        }
+                        let (sy, sz) = (pad.sy, pad.sz);
+                        let cand = match (order, d3) {
+                            (Order::First, false) => {
+                                update::<false, false>(&t, m, sy, sz, cross[m])
+                            }
+                            (Order::First, true) => update::<false, true>(&t, m, sy, sz, cross[m]),
+                            (Order::Second, false) => {
+                                update::<true, false>(&t, m, sy, sz, cross[m])
+                            }
+                            (Order::Second, true) => update::<true, true>(&t, m, sy, sz, cross[m]),
+                        };
+                        if cand < best[m] {
+                            best[m] = cand;
+                            heap.push(Reverse((cand.to_bits(), m)));
+                        }
+                    }
+                }
+            }
+            (0..shape.len())
+                .map(|n| {
+                    let (i, j, k) = shape.coords(n);
+                    t[pad.index(i, j, k)]
+                })
+                .collect()
+        }
+
+        fn grid() -> impl Strategy<Value = (Shape, f64, Vec<f64>, Vec<usize>)> {
+            (1usize..12, 1usize..12, prop_oneof![Just(1usize), 2usize..9]).prop_flat_map(
+                |(nx, ny, nz)| {
+                    let shape = Shape::new(nx, ny, nz);
+                    let n = shape.len();
+                    // Speeds drawn from a continuum, so that no two cells tie in
+                    // time: the order among equal times is the heap's to choose,
+                    // and second order depends on it.
+                    let cell = prop_oneof![1 => Just(0.0), 4 => 0.2f64..=3.0];
+                    let sources = proptest::collection::vec(0..n, 1..4);
+                    (
+                        Just(shape),
+                        0.5f64..5.0,
+                        proptest::collection::vec(cell, n),
+                        sources,
+                    )
+                },
+            )
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(400))]
+            #[test]
+            fn both_orders_give_the_textbook_times_to_the_bit(
+                (shape, h, speed, cells) in grid()
+            ) {
+                let sources: Vec<Source> = cells
+                    .iter()
+                    .enumerate()
+                    .filter(|&(_, &c)| speed[c] > 0.0)
+                    .map(|(i, &c)| Source { index: c, time: 0.37 * i as f64 })
+                    .collect();
+                let problem = Problem { shape, h, speed: &speed, sources: &sources };
+                for order in [Order::First, Order::Second] {
+                    let ours = FastMarching::with_order(order)
+                        .solve(&problem, None, &|| false)
+                        .unwrap();
+                    let reference = textbook(shape, h, &speed, &sources, order);
+                    for n in 0..shape.len() {
+                        prop_assert_eq!(
+                            ours[n].to_bits(),
+                            reference[n].to_bits(),
+                            "{:?} at {:?}: {} against {}",
+                            order, shape.coords(n), ours[n], reference[n]
+                        );
+                    }
+                }
+            }
+        }
+    }
 }
