@@ -1,13 +1,21 @@
-//! A bounded FIFO queue in front of a rayon pool of `workers` threads.
+//! A bounded FIFO queue in front of `workers` planning threads.
 //!
-//! At most `workers` tasks are handed to rayon at a time; the rest wait in our own
-//! queue, so its depth is exact and bounded. (Handing every task to rayon at once
-//! would let a worker idle inside a plan's `par_iter` steal a whole other plan.)
+//! Each worker is a thread of its own that runs its plans, one at a time, on a rayon
+//! pool of its own, where the plan's `par_iter`s run without a hand-off from outside.
+//! The pools are separate so that a rayon thread only ever holds pieces of its
+//! worker's plan. With one rayon pool for all workers, a worker waiting inside its
+//! plan's `par_iter` could steal a newly spawned task, a whole other plan, and run
+//! it, and the queue after it, nested on its stack: its own plan then waited until
+//! the queue ran dry. Under a steady load that was one request held for the whole run
+//! (7.3 s of a 7.3 s run at 16 clients) and one worker doing all the planning (137
+//! instead of ~230 plans/s). With the workers outside rayon and plans' `par_iter`s on
+//! rayon's global pool, the hand-offs cost 4 ms a plan (84 instead of 113 plans/s
+//! at one client).
 //! A task that panics is caught: the worker goes on with the next task.
 
 use std::collections::VecDeque;
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::sync::{Arc, Mutex, MutexGuard};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::time::Duration;
 
 type Task = Box<dyn FnOnce() + Send + 'static>;
@@ -26,23 +34,29 @@ pub enum Rejected {
     ShuttingDown,
 }
 
-/// The bounded queue and its workers.
+/// The bounded queue and its workers. Dropping it lets the workers finish what is
+/// queued and end.
 pub struct Pool {
     inner: Arc<Inner>,
 }
 
 struct Inner {
-    threads: rayon::ThreadPool,
     workers: usize,
     capacity: usize,
     state: Mutex<State>,
+    /// Signalled when a task is handed to an idle worker, and on drop.
+    handed: Condvar,
 }
 
 #[derive(Default)]
 struct State {
+    /// Tasks handed to a worker that has not taken them yet (counted in `running`).
+    handed: VecDeque<Task>,
+    /// Tasks waiting for a worker to be free.
     queue: VecDeque<Task>,
     running: usize,
     closed: bool,
+    dropped: bool,
 }
 
 impl Inner {
@@ -57,20 +71,27 @@ impl Pool {
     /// `workers` threads (at least 1) and room for `capacity` waiting tasks.
     pub fn new(workers: usize, capacity: usize) -> std::io::Result<Self> {
         let workers = workers.max(1);
-        let threads = rayon::ThreadPoolBuilder::new()
-            .num_threads(workers)
-            .thread_name(|i| format!("fm2cover-plan-{i}"))
-            .panic_handler(|_| tracing::error!("a planning task panicked outside its guard"))
-            .build()
-            .map_err(std::io::Error::other)?;
-        Ok(Self {
-            inner: Arc::new(Inner {
-                threads,
-                workers,
-                capacity,
-                state: Mutex::new(State::default()),
-            }),
-        })
+        let inner = Arc::new(Inner {
+            workers,
+            capacity,
+            state: Mutex::new(State::default()),
+            handed: Condvar::new(),
+        });
+        // Every pool as wide as the machine: one plan alone uses every core.
+        let width = std::thread::available_parallelism().map_or(1, |n| n.get());
+        for i in 0..workers {
+            let threads = rayon::ThreadPoolBuilder::new()
+                .num_threads(width)
+                .thread_name(move |j| format!("fm2cover-plan-{i}-{j}"))
+                .panic_handler(|_| tracing::error!("a planning task panicked outside its guard"))
+                .build()
+                .map_err(std::io::Error::other)?;
+            let inner = Arc::clone(&inner);
+            std::thread::Builder::new()
+                .name(format!("fm2cover-worker-{i}"))
+                .spawn(move || work(&inner, &threads))?;
+        }
+        Ok(Self { inner })
     }
 
     /// Queue `task`, or say why not. Never blocks.
@@ -80,11 +101,13 @@ impl Pool {
         if state.closed {
             return Err(Rejected::ShuttingDown);
         }
+        // A worker is idle only when nothing waits (a worker that ends a task takes
+        // the queue's next), so handing over keeps the order of submission.
         if state.running < self.inner.workers {
             state.running += 1;
+            state.handed.push_back(task);
             drop(state);
-            let inner = Arc::clone(&self.inner);
-            self.inner.threads.spawn(move || work(&inner, task));
+            self.inner.handed.notify_one();
             Ok(())
         } else if state.queue.len() < self.inner.capacity {
             state.queue.push_back(task);
@@ -102,7 +125,7 @@ impl Pool {
         self.inner.state().queue.len()
     }
 
-    /// Tasks running now.
+    /// Tasks running now (or handed to a worker about to run them).
     pub fn running(&self) -> usize {
         self.inner.state().running
     }
@@ -146,19 +169,43 @@ impl Pool {
     }
 }
 
-/// A worker's loop: run the task, then the queue's next, until the queue is empty.
-fn work(inner: &Inner, first: Task) {
-    let mut next = Some(first);
-    while let Some(task) = next {
-        if catch_unwind(AssertUnwindSafe(task)).is_err() {
-            tracing::error!("a planning task panicked; the worker goes on");
+impl Drop for Pool {
+    fn drop(&mut self) {
+        self.inner.state().dropped = true;
+        self.inner.handed.notify_all();
+    }
+}
+
+/// A worker's loop: take a handed task, run it on `threads` and then the queue's next
+/// until the queue is empty, then wait for the next hand-over; end once the pool is
+/// dropped.
+fn work(inner: &Inner, threads: &rayon::ThreadPool) {
+    let mut state = inner.state();
+    loop {
+        let Some(first) = state.handed.pop_front() else {
+            if state.dropped {
+                return;
+            }
+            state = inner.handed.wait(state).unwrap_or_else(|e| e.into_inner());
+            continue;
+        };
+        drop(state);
+        let mut next = Some(first);
+        while let Some(task) = next {
+            if threads
+                .install(|| catch_unwind(AssertUnwindSafe(task)))
+                .is_err()
+            {
+                tracing::error!("a planning task panicked; the worker goes on");
+            }
+            let mut s = inner.state();
+            next = s.queue.pop_front();
+            if next.is_none() {
+                s.running -= 1;
+            }
+            metrics::gauge!("fm2cover_queue_depth").set(s.queue.len() as f64);
         }
-        let mut state = inner.state();
-        next = state.queue.pop_front();
-        if next.is_none() {
-            state.running -= 1;
-        }
-        metrics::gauge!("fm2cover_queue_depth").set(state.queue.len() as f64);
+        state = inner.state();
     }
 }
 
@@ -166,7 +213,7 @@ fn work(inner: &Inner, first: Task) {
 mod tests {
     use super::*;
     use std::sync::atomic::{AtomicUsize, Ordering};
-    use std::sync::mpsc;
+    use std::sync::{mpsc, Condvar};
 
     #[tokio::test]
     async fn the_queue_is_bounded_and_drains_in_order() {
@@ -191,6 +238,60 @@ mod tests {
         assert_eq!(*order.lock().unwrap(), [0, 1]);
         pool.close();
         assert_eq!(pool.try_submit(|| {}), Err(Rejected::ShuttingDown));
+    }
+
+    /// The fault the per-worker rayon pools remove: with one pool for all workers,
+    /// a plan whose `par_iter` held every rayon thread left no thread for the next
+    /// plan, and a thread waiting inside it could run other plans nested.
+    #[tokio::test]
+    async fn a_plan_inside_its_par_iter_leaves_the_other_worker_free() {
+        use rayon::prelude::*;
+        let pool = Pool::new(2, 4).unwrap();
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+        // Pieces of the first plan's par_iter running now, and whether the second
+        // plan has run.
+        let inside = Arc::new((Mutex::new((0usize, false)), Condvar::new()));
+        let all_saw_it = Arc::new(Mutex::new(None));
+        {
+            let (inside, all_saw_it) = (Arc::clone(&inside), Arc::clone(&all_saw_it));
+            pool.try_submit(move || {
+                let saw: Vec<bool> = (0..8)
+                    .into_par_iter()
+                    .map(|_| {
+                        let (lock, cv) = &*inside;
+                        let mut g = lock.lock().unwrap();
+                        g.0 += 1;
+                        cv.notify_all();
+                        // Every piece waits for the second plan (at most 5 s).
+                        let (g, _) = cv
+                            .wait_timeout_while(g, Duration::from_secs(5), |g| !g.1)
+                            .unwrap();
+                        g.1
+                    })
+                    .collect();
+                *all_saw_it.lock().unwrap() = Some(saw.iter().all(|&x| x));
+            })
+            .unwrap();
+        }
+        // Once the first plan holds as many threads as its pool has...
+        {
+            let (lock, cv) = &*inside;
+            let g = lock.lock().unwrap();
+            let (g, _) = cv
+                .wait_timeout_while(g, Duration::from_secs(5), |g| g.0 < threads.min(2))
+                .unwrap();
+            assert!(g.0 >= threads.min(2), "{} pieces started", g.0);
+        }
+        // ...the second still runs, on the other worker.
+        let inside2 = Arc::clone(&inside);
+        pool.try_submit(move || {
+            let (lock, cv) = &*inside2;
+            lock.lock().unwrap().1 = true;
+            cv.notify_all();
+        })
+        .unwrap();
+        assert!(pool.wait_idle(Duration::from_secs(20)).await);
+        assert_eq!(*all_saw_it.lock().unwrap(), Some(true));
     }
 
     #[tokio::test]
