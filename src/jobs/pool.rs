@@ -1,7 +1,8 @@
 //! A bounded FIFO queue in front of `workers` planning threads.
 //!
 //! Each worker is a thread of its own that runs its plans, one at a time, on a rayon
-//! pool of its own, where the plan's `par_iter`s run without a hand-off from outside.
+//! pool of its own (as many threads as cores, at most 8), where the plan's
+//! `par_iter`s run without a hand-off from outside.
 //! The pools are separate so that a rayon thread only ever holds pieces of its
 //! worker's plan. With one rayon pool for all workers, a worker waiting inside its
 //! plan's `par_iter` could steal a newly spawned task, a whole other plan, and run
@@ -19,6 +20,12 @@ use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::time::Duration;
 
 type Task = Box<dyn FnOnce() + Send + 'static>;
+
+/// Threads in each worker's rayon pool at most. As wide as the machine up to this,
+/// so that one plan alone uses every core of a small machine, while the threads grow
+/// with the workers, not with workers × cores. A plan's widest `par_iter` is DE's
+/// generation, 20 points with the paper's settings.
+const PLAN_THREADS_MAX: usize = 8;
 
 /// Why a task was not accepted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
@@ -77,8 +84,9 @@ impl Pool {
             state: Mutex::new(State::default()),
             handed: Condvar::new(),
         });
-        // Every pool as wide as the machine: one plan alone uses every core.
-        let width = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let width = std::thread::available_parallelism()
+            .map_or(1, |n| n.get())
+            .min(PLAN_THREADS_MAX);
         for i in 0..workers {
             let threads = rayon::ThreadPoolBuilder::new()
                 .num_threads(width)
