@@ -1076,16 +1076,12 @@ mod tests {
                         if t[m].is_finite() || cross[m].is_infinite() {
                             continue;
                         }
-                        let (sy, sz) = (pad.sy, pad.sz);
+                        let (sy, sz, r) = (pad.sy, pad.sz, cross[m]);
                         let cand = match (order, d3) {
-                            (Order::First, false) => {
-                                update::<false, false>(&t, m, sy, sz, cross[m])
-                            }
-                            (Order::First, true) => update::<false, true>(&t, m, sy, sz, cross[m]),
-                            (Order::Second, false) => {
-                                update::<true, false>(&t, m, sy, sz, cross[m])
-                            }
-                            (Order::Second, true) => update::<true, true>(&t, m, sy, sz, cross[m]),
+                            (Order::First, false) => update::<false, false>(&t, m, sy, sz, r),
+                            (Order::First, true) => update::<false, true>(&t, m, sy, sz, r),
+                            (Order::Second, false) => update::<true, false>(&t, m, sy, sz, r),
+                            (Order::Second, true) => update::<true, true>(&t, m, sy, sz, r),
                         };
                         if cand < best[m] {
                             best[m] = cand;

@@ -78,12 +78,15 @@ impl Pool {
     /// `workers` threads (at least 1) and room for `capacity` waiting tasks.
     pub fn new(workers: usize, capacity: usize) -> std::io::Result<Self> {
         let workers = workers.max(1);
-        let inner = Arc::new(Inner {
-            workers,
-            capacity,
-            state: Mutex::new(State::default()),
-            handed: Condvar::new(),
-        });
+        // Built first, so that a failure below drops it and ends the workers started.
+        let pool = Self {
+            inner: Arc::new(Inner {
+                workers,
+                capacity,
+                state: Mutex::new(State::default()),
+                handed: Condvar::new(),
+            }),
+        };
         let width = std::thread::available_parallelism()
             .map_or(1, |n| n.get())
             .min(PLAN_THREADS_MAX);
@@ -94,12 +97,12 @@ impl Pool {
                 .panic_handler(|_| tracing::error!("a planning task panicked outside its guard"))
                 .build()
                 .map_err(std::io::Error::other)?;
-            let inner = Arc::clone(&inner);
+            let inner = Arc::clone(&pool.inner);
             std::thread::Builder::new()
                 .name(format!("fm2cover-worker-{i}"))
                 .spawn(move || work(&inner, &threads))?;
         }
-        Ok(Self { inner })
+        Ok(pool)
     }
 
     /// Queue `task`, or say why not. Never blocks.
@@ -190,30 +193,32 @@ impl Drop for Pool {
 fn work(inner: &Inner, threads: &rayon::ThreadPool) {
     let mut state = inner.state();
     loop {
-        let Some(first) = state.handed.pop_front() else {
+        let Some(mut task) = state.handed.pop_front() else {
             if state.dropped {
                 return;
             }
             state = inner.handed.wait(state).unwrap_or_else(|e| e.into_inner());
             continue;
         };
-        drop(state);
-        let mut next = Some(first);
-        while let Some(task) = next {
+        loop {
+            drop(state);
             if threads
                 .install(|| catch_unwind(AssertUnwindSafe(task)))
                 .is_err()
             {
                 tracing::error!("a planning task panicked; the worker goes on");
             }
-            let mut s = inner.state();
-            next = s.queue.pop_front();
-            if next.is_none() {
-                s.running -= 1;
+            state = inner.state();
+            let next = state.queue.pop_front();
+            metrics::gauge!("fm2cover_queue_depth").set(state.queue.len() as f64);
+            match next {
+                Some(t) => task = t,
+                None => {
+                    state.running -= 1;
+                    break;
+                }
             }
-            metrics::gauge!("fm2cover_queue_depth").set(s.queue.len() as f64);
         }
-        state = inner.state();
     }
 }
 
@@ -221,7 +226,7 @@ fn work(inner: &Inner, threads: &rayon::ThreadPool) {
 mod tests {
     use super::*;
     use std::sync::atomic::{AtomicUsize, Ordering};
-    use std::sync::{mpsc, Condvar};
+    use std::sync::mpsc;
 
     #[tokio::test]
     async fn the_queue_is_bounded_and_drains_in_order() {
