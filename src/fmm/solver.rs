@@ -63,21 +63,16 @@ const CANCEL_EVERY: usize = 1 << 16;
 
 /// The classic Fast Marching Method with an indexed 4-ary heap of trial cells.
 ///
-/// Measured (release, free 118 × 87 × 40 grid, point source at the centre, on a
-/// 2-core VM shared with other tenants): medians of 31 interleaved rounds in
-/// `benches/skfmm_compare.py` 44–48 ms first order, 51–56 ms second order, against
-/// scikit-fmm's 169–183 ms in the same rounds (6 runs). Callgrind, one solve: 316 M
-/// instructions first order, 390 M second order (339 M and 412 M before the
-/// one-axis update of never-queued cells and the heap's min-instruction tournament;
-/// 692 M second order before the padded grid, the fused slot/state array, the
-/// branch-free child pick, the prefetch).
-///
-/// What the profile shows is left: the heap's sift-down (a third of the time: a
-/// chain of loads and compares from each level to the next), branch mispredictions in
-/// the updates (whether a neighbour is still open, which side is upwind, how many
-/// axes the quadratic takes are all near coin flips), not memory (a grid that fits
-/// in L2 is no faster per cell). Variants measured against this one and not kept,
-/// among them a bucket queue: docs/DECISIONS.md, "FMM speed".
+/// The grid is padded, so the upwind reads need no bounds tests; each cell's heap
+/// slot doubles as its state; a neighbour never queued takes the one-axis update
+/// without reading its other axes (its other neighbours are all still open).
+/// Where the time goes: the heap's sift-down (about a third of a solve: a chain of
+/// loads and compares from each level to the next) and branch mispredictions in the
+/// updates (whether a neighbour is open, which side is upwind, how many axes the
+/// quadratic takes), not memory: a grid that fits in L2 is no faster per cell.
+/// Its speed against scikit-fmm is measured by `benches/skfmm_compare.py` (README,
+/// "Performance"); the variants timed against it and not kept are in
+/// docs/DECISIONS.md, "FMM speed".
 ///
 /// Keeps its scratch buffers between solves, so reuse one instance for repeated
 /// solves on similar grids.
