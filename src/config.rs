@@ -9,23 +9,19 @@ use std::time::Duration;
 
 use clap::{Args, ValueEnum};
 
+pub use crate::request::limits::{
+    DEFAULT_MAX_CELLS, DEFAULT_MAX_COLUMNS, DEFAULT_MAX_DE_EVALUATIONS, DEFAULT_MAX_FM2_CELLS,
+};
+
 /// Default number of jobs that may wait for a worker.
 pub const DEFAULT_QUEUE_SIZE: usize = 64;
 /// Default request body limit: 64 MiB (a 1000 × 1000 grid as JSON text fits).
 pub const DEFAULT_BODY_LIMIT: usize = 64 * 1024 * 1024;
-/// Default limit on grid cells (width × height × layers).
-pub const DEFAULT_MAX_CELLS: u64 = 1 << 28;
-/// Default most columns (width × height) of a map.
-pub const DEFAULT_MAX_COLUMNS: u64 = 1 << 22;
-/// Default most cells FM² may solve on (the corridor's box × usable layers).
-pub const DEFAULT_MAX_FM2_CELLS: u64 = 16_000_000;
 /// Default number of finished jobs kept in memory.
 pub const DEFAULT_MAX_FINISHED_JOBS: usize = 256;
 /// Default memory for held plans (MiB): the paper's map takes ~0.3 MiB, the
 /// 2000 × 2000 one ~100 MiB.
 pub const DEFAULT_HELD_PLANS_MIB: usize = 256;
-/// Default most DE evaluations (population × generations) of one request.
-pub const DEFAULT_MAX_DE_EVALUATIONS: u64 = 1_000_000;
 
 /// How log lines are written to standard error.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

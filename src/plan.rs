@@ -10,7 +10,7 @@ use crate::control::{Cancelled, Control, Stage};
 use crate::coverage::{self, Band, Zigzag};
 use crate::fm2::{self, Fm2Error, Fm2Settings, Fm2Timings};
 use crate::optimize::{self, Boundary, Bounds, DeError, Evaluation};
-use crate::request::{FieldError, InvalidRequest, Limits, PlanRequest, Problem};
+use crate::request::{FieldError, InvalidRequest, Limits, Mission, PlanRequest};
 use crate::terrain::GeoOrigin;
 
 /// Arcs are drawn with points at most this many metres apart (and the corridor is
@@ -257,7 +257,7 @@ pub fn plan_and_keep(
     request: &PlanRequest,
     limits: &Limits,
     control: &Control,
-) -> Result<(PlanResult, Problem), PlanError> {
+) -> Result<(PlanResult, Mission), PlanError> {
     let t0 = Instant::now();
     control.report(Stage::Validate, 0.0);
     let problem = request.parse(limits)?;
@@ -365,7 +365,7 @@ pub fn plan_zigzag(
 /// DE over α on a checked problem, then the zigzag at α* and how much of it lies
 /// outside the area (its footprint coverage is left at 0: a plan measures the
 /// path's, [`plan_zigzag`] the zigzag's).
-pub fn best_zigzag(problem: &Problem, control: &Control) -> Result<ZigzagResult, PlanError> {
+pub fn best_zigzag(problem: &Mission, control: &Control) -> Result<ZigzagResult, PlanError> {
     let p = &problem.params;
     let polygon = problem.area.vertices();
     let d = p.band_spacing_m;

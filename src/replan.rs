@@ -21,8 +21,8 @@ use crate::coverage;
 use crate::fm2::{self, Fm2Error, Window};
 use crate::plan::{self, CostAngle, DeReport, PlanError, PlanResult, Timings};
 use crate::request::{
-    AreaPolygon, AreaSpec, FieldError, InvalidRequest, Limits, MapSpec, ParamsSpec, PlanRequest,
-    Problem,
+    AreaPolygon, AreaSpec, FieldError, InvalidRequest, Limits, MapSpec, Mission, ParamsSpec,
+    PlanRequest,
 };
 use crate::terrain::Obstacle;
 
@@ -150,7 +150,7 @@ fn invalid(pointer: &str, message: impl Into<String>) -> PlanError {
 #[derive(Debug)]
 pub struct HeldPlan {
     request: PlanRequest,
-    problem: Problem,
+    problem: Mission,
     result: Arc<PlanResult>,
     zigzag: coverage::Zigzag,
     line: Vec<[f64; 2]>,
@@ -161,7 +161,7 @@ pub struct HeldPlan {
 
 impl HeldPlan {
     /// Keep `result`, planned from `request` (already parsed into `problem`).
-    pub fn new(request: PlanRequest, problem: Problem, result: Arc<PlanResult>) -> Self {
+    pub fn new(request: PlanRequest, problem: Mission, result: Arc<PlanResult>) -> Self {
         let t = Instant::now();
         let p = &problem.params;
         let zigzag = coverage::zigzag(problem.area.vertices(), result.alpha_deg, p.band_spacing_m);

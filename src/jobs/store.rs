@@ -22,7 +22,7 @@ use super::pool::{Pool, Rejected};
 use crate::control::{Control, Stage};
 use crate::plan::{PlanError, PlanResult};
 use crate::replan::HeldPlan;
-use crate::request::{PlanRequest, Problem};
+use crate::request::{Mission, PlanRequest};
 
 /// Where a job is in its life.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, ToSchema)]
@@ -182,7 +182,7 @@ pub struct Planned {
     /// The result.
     pub result: PlanResult,
     /// Kept (within [`JobSettings::held_bytes`]) to build a [`HeldPlan`].
-    pub keep: Option<(PlanRequest, Problem)>,
+    pub keep: Option<(PlanRequest, Mission)>,
 }
 
 impl From<PlanResult> for Planned {

@@ -16,7 +16,7 @@ use crate::control::{Cancelled, Control, Stage};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct DeSettings {
-    /// Individuals per generation, N_p; at least 4 (the base and two difference
+    /// Individuals per generation, N_p; at least [`MIN_POPULATION`] (the base and two difference
     /// vectors must differ from each other and from the target).
     pub population: usize,
     /// Generations, counted as in Storn's reference code `devec3`: the initial
@@ -44,25 +44,35 @@ impl Default for DeSettings {
     }
 }
 
+/// The smallest population DE/rand/1 runs with: the target and three others.
+pub const MIN_POPULATION: usize = 4;
+
 impl DeSettings {
-    /// Checks the settings without running anything.
+    /// Checks the settings without running anything: the first of [`Self::problems`].
     pub fn validate(&self) -> Result<(), DeError> {
-        if self.population < 4 {
-            return Err(DeError::PopulationTooSmall {
+        self.problems().into_iter().next().map_or(Ok(()), Err)
+    }
+
+    /// Every setting out of its range, in field order (population, generations, F,
+    /// CR): what a request is told all at once.
+    pub fn problems(&self) -> Vec<DeError> {
+        let mut problems = Vec::new();
+        if self.population < MIN_POPULATION {
+            problems.push(DeError::PopulationTooSmall {
                 population: self.population,
             });
         }
         if self.generations == 0 {
-            return Err(DeError::NoGenerations);
+            problems.push(DeError::NoGenerations);
         }
         // Written as negations so that NaN fails too.
         if !(self.f > 0.0 && self.f <= 2.0) {
-            return Err(DeError::MutationFactor { f: self.f });
+            problems.push(DeError::MutationFactor { f: self.f });
         }
         if !(0.0..=1.0).contains(&self.cr) {
-            return Err(DeError::CrossoverRate { cr: self.cr });
+            problems.push(DeError::CrossoverRate { cr: self.cr });
         }
-        Ok(())
+        problems
     }
 }
 
@@ -199,8 +209,8 @@ pub struct DeOutcome {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum DeError {
-    /// Fewer than 4 individuals: DE/rand/1 needs the target and three others.
-    #[error("population must be at least 4, got {population}")]
+    /// Fewer than [`MIN_POPULATION`] individuals: DE/rand/1 needs the target and three others.
+    #[error("population must be at least {MIN_POPULATION}, got {population}")]
     PopulationTooSmall {
         /// The population asked for.
         population: usize,

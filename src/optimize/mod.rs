@@ -5,6 +5,7 @@ pub mod statistics;
 
 pub use de::{
     minimize, minimize_serial, Boundary, Bounds, DeError, DeOutcome, DeSettings, Evaluation,
+    MIN_POPULATION,
 };
 pub use statistics::Statistics;
 

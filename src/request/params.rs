@@ -1,0 +1,225 @@
+//! The planner's settings: defaults filled in (see [`limits`](super::limits)) and
+//! every value checked, against the map where it must fit it.
+
+use crate::optimize::{DeError, DeSettings, MIN_POPULATION};
+use crate::terrain::Map;
+
+use super::limits::{
+    default_corridor_radius_m, Limits, DEFAULT_ANGLE_RANGE_DEG, DEFAULT_BAND_SPACING_M,
+    DEFAULT_FLIGHT_LEVEL_M, DEFAULT_P1, DEFAULT_P2, DEFAULT_W_MAX,
+};
+use super::wire::{DeSpec, ParamsSpec};
+use super::FieldError;
+
+/// Checked planner settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Params {
+    /// Band spacing D (m).
+    pub band_spacing_m: f64,
+    /// Flight level L_w (m).
+    pub flight_level_m: f64,
+    /// Exponent on the flight layer.
+    pub p1: f64,
+    /// Exponent elsewhere.
+    pub p2: f64,
+    /// Corridor half width (m).
+    pub corridor_radius_m: f64,
+    /// Largest speed of W.
+    pub w_max: f64,
+    /// Range of α (degrees), lo < hi, hi − lo ≤ 360.
+    pub angle_range_deg: [f64; 2],
+    /// DE settings.
+    pub de: DeSettings,
+    /// Waypoint simplification tolerance (m).
+    pub waypoint_tolerance_m: f64,
+}
+
+/// The request's settings, checked: every error pushed to `errors`. Without a
+/// `map` (it was invalid) the checks against it are skipped and no settings come
+/// back.
+pub(super) fn parse_params(
+    spec: &ParamsSpec,
+    map: Option<&Map>,
+    limits: &Limits,
+    errors: &mut Vec<FieldError>,
+) -> Option<Params> {
+    let before = errors.len();
+    let mut positive = |v: Option<f64>, default: f64, name: &str| -> f64 {
+        let v = v.unwrap_or(default);
+        if !(v.is_finite() && v > 0.0) {
+            errors.push(FieldError::new(
+                format!("/params/{name}"),
+                format!("must be a positive finite number, got {v}"),
+            ));
+        }
+        v
+    };
+    let d = positive(
+        spec.band_spacing_m,
+        DEFAULT_BAND_SPACING_M,
+        "band_spacing_m",
+    );
+    let level = positive(
+        spec.flight_level_m,
+        DEFAULT_FLIGHT_LEVEL_M,
+        "flight_level_m",
+    );
+    let p1 = positive(spec.p1, DEFAULT_P1, "p1");
+    let p2 = positive(spec.p2, DEFAULT_P2, "p2");
+    let w_max = positive(spec.w_max, DEFAULT_W_MAX, "w_max");
+    let radius = positive(
+        spec.corridor_radius_m,
+        default_corridor_radius_m(d),
+        "corridor_radius_m",
+    );
+    // The checks between values mean something only once each value does.
+    if errors.len() == before {
+        check_fm2_values(d, level, radius, w_max, map, errors);
+    }
+    let angle_range_deg = angle_range(spec.angle_range_deg, errors);
+    let waypoint_tolerance_m = waypoint_tolerance(spec.waypoint_tolerance_m, map, errors);
+    let de = de_settings(spec.de.as_ref(), limits, errors);
+    if errors.len() > before {
+        return None;
+    }
+    Some(Params {
+        band_spacing_m: d,
+        flight_level_m: level,
+        p1,
+        p2,
+        corridor_radius_m: radius,
+        w_max,
+        angle_range_deg,
+        de,
+        waypoint_tolerance_m: waypoint_tolerance_m?,
+    })
+}
+
+/// W's largest speed, and the band spacing, corridor and flight level against the
+/// map's cells and height.
+fn check_fm2_values(
+    d: f64,
+    level: f64,
+    radius: f64,
+    w_max: f64,
+    map: Option<&Map>,
+    errors: &mut Vec<FieldError>,
+) {
+    if w_max > 1.0 {
+        errors.push(FieldError::new(
+            "/params/w_max",
+            format!("must be at most 1, got {w_max}"),
+        ));
+    }
+    let Some(map) = map else { return };
+    let c = map.cell_size();
+    if d <= 4.0 * c {
+        errors.push(FieldError::new(
+            "/params/band_spacing_m",
+            format!(
+                "{d} m is too narrow for {c} m cells: it must exceed 4 cells ({} m) so that a corridor of at least one cell fits between bands",
+                4.0 * c
+            ),
+        ));
+    } else if radius < c || radius >= d / 2.0 - c {
+        errors.push(FieldError::new(
+            "/params/corridor_radius_m",
+            format!(
+                "{radius} m must be at least one cell ({c} m) and below D/2 minus a cell ({} m), or neighbouring bands' corridors touch",
+                d / 2.0 - c
+            ),
+        ));
+    }
+    let top = map.max_elevation() + level;
+    if top >= map.ceiling() {
+        errors.push(FieldError::new(
+            "/params/flight_level_m",
+            format!(
+                "the highest ground ({:.1} m) plus the flight level ({level} m) reaches the top of the grid ({:.1} m): add layers or lower the flight level",
+                map.max_elevation(),
+                map.ceiling()
+            ),
+        ));
+    }
+}
+
+/// The range of α: lo < hi and at most a full turn.
+fn angle_range(given: Option<[f64; 2]>, errors: &mut Vec<FieldError>) -> [f64; 2] {
+    let range = given.unwrap_or(DEFAULT_ANGLE_RANGE_DEG);
+    if !(range[0].is_finite() && range[1].is_finite())
+        || range[0] >= range[1]
+        || range[1] - range[0] > 360.0
+    {
+        errors.push(FieldError::new(
+            "/params/angle_range_deg",
+            format!(
+                "must be [lo, hi] with lo < hi and hi − lo ≤ 360, got [{}, {}]",
+                range[0], range[1]
+            ),
+        ));
+    }
+    range
+}
+
+/// The waypoint tolerance; its default depends on the map's cells, so without a
+/// map only a given one is checked (and `None` comes back).
+fn waypoint_tolerance(
+    given: Option<f64>,
+    map: Option<&Map>,
+    errors: &mut Vec<FieldError>,
+) -> Option<f64> {
+    let tolerance = given
+        .or_else(|| map.map(|m| crate::export::waypoints::default_tolerance(m.cell_size())))?;
+    if !(tolerance.is_finite() && tolerance >= 0.0) {
+        errors.push(FieldError::new(
+            "/params/waypoint_tolerance_m",
+            format!("must be a non-negative number of metres, got {tolerance}"),
+        ));
+    }
+    Some(tolerance)
+}
+
+/// DE's settings: the optimiser's defaults for what is not given, its own ranges,
+/// and the deployment's limit on evaluations.
+fn de_settings(spec: Option<&DeSpec>, limits: &Limits, errors: &mut Vec<FieldError>) -> DeSettings {
+    let paper = DeSettings::default();
+    let spec = spec.cloned().unwrap_or_default();
+    let population = spec.population.unwrap_or(paper.population as u64);
+    let generations = spec.generations.unwrap_or(paper.generations as u64);
+    let de = DeSettings {
+        population: usize::try_from(population).unwrap_or(usize::MAX),
+        generations: usize::try_from(generations).unwrap_or(usize::MAX),
+        f: spec.f.unwrap_or(paper.f),
+        cr: spec.cr.unwrap_or(paper.cr),
+        seed: spec.seed.unwrap_or(paper.seed),
+    };
+    errors.extend(de.problems().into_iter().map(de_field_error));
+    if (population as u128) * (generations as u128) > limits.max_evaluations as u128 {
+        errors.push(FieldError::new(
+            "/params/de",
+            format!(
+                "population × generations exceeds the limit of {} evaluations",
+                limits.max_evaluations
+            ),
+        ));
+    }
+    de
+}
+
+/// A DE setting out of range, at its field under `/params/de`.
+fn de_field_error(e: DeError) -> FieldError {
+    match e {
+        DeError::PopulationTooSmall { population } => FieldError::new(
+            "/params/de/population",
+            format!("must be at least {MIN_POPULATION}, got {population}"),
+        ),
+        DeError::NoGenerations => FieldError::new("/params/de/generations", "must be at least 1"),
+        DeError::MutationFactor { f } => {
+            FieldError::new("/params/de/f", format!("must be in (0, 2], got {f}"))
+        }
+        DeError::CrossoverRate { cr } => {
+            FieldError::new("/params/de/cr", format!("must be in [0, 1], got {cr}"))
+        }
+        other => FieldError::new("/params/de", other.to_string()),
+    }
+}
