@@ -135,20 +135,20 @@ fn fmm_3d(cr: &mut Criterion) {
 fn fm2_and_plan(cr: &mut Criterion) {
     let req = examples::paper();
     let limits = Limits::default();
-    let problem = req.parse(&limits).unwrap();
-    let reference = plan::plan(&req, &limits, &Control::new()).unwrap();
-    let p = &problem.params;
+    let mission = req.parse(&limits).unwrap();
+    let reference = plan::plan(&mission, &limits, &Control::new()).unwrap();
+    let p = &mission.params;
     let settings = plan::fm2_settings(p, &limits);
-    let path = fm2::plan_path(&problem.map, &reference.zigzag, &settings, &Control::new()).unwrap();
+    let path = fm2::plan_path(&mission.map, &reference.zigzag, &settings, &Control::new()).unwrap();
     assert_eq!(
         path.points, reference.path,
         "FM² alone gives the plan's path"
     );
-    assert!(path.points.iter().all(|q| problem.map.is_free_point(*q)));
+    assert!(path.points.iter().all(|q| mission.map.is_free_point(*q)));
     cr.bench_function("fm2/paper", |b| {
         b.iter(|| {
             fm2::plan_path(
-                &problem.map,
+                &mission.map,
                 black_box(&reference.zigzag),
                 &settings,
                 &Control::new(),
@@ -166,7 +166,7 @@ fn fm2_and_plan(cr: &mut Criterion) {
     assert!((reference.cost_m - ct).abs() < 1e-9 * ct);
     cr.bench_function("plan/paper", |b| {
         b.iter(|| {
-            let r = plan::plan(black_box(&req), &limits, &Control::new()).unwrap();
+            let r = plan::plan_request(black_box(&req), &limits, &Control::new()).unwrap();
             assert_eq!(r.alpha_deg, reference.alpha_deg);
             r
         })
@@ -196,8 +196,9 @@ fn replan_mid_mission(cr: &mut Criterion) {
     };
     let req = examples::paper();
     let limits = Limits::default();
-    let (old, parsed) = plan::plan_and_keep(&req, &limits, &Control::new()).unwrap();
-    let problem_for_held = parsed.clone();
+    let parsed = req.parse(&limits).unwrap();
+    let old = plan::plan(&parsed, &limits, &Control::new()).unwrap();
+    let mission_for_held = parsed.clone();
     // What a job keeps: built once when it ends, outside the timed loop.
     let held = HeldPlan::new(req.clone(), parsed, std::sync::Arc::new(old.clone()));
     let at = |f: f64| old.path[(f * old.path.len() as f64) as usize];
@@ -252,14 +253,14 @@ fn replan_mid_mission(cr: &mut Criterion) {
         );
     }
 
-    let problem = req.parse(&limits).unwrap();
-    let p = &problem.params;
+    let mission = req.parse(&limits).unwrap();
+    let p = &mission.params;
     let settings = plan::fm2_settings(p, &limits);
     let mut group = cr.benchmark_group("replan");
     group.bench_function("full_fm2", |b| {
         b.iter(|| {
             fm2::plan_path(
-                &problem.map,
+                &mission.map,
                 black_box(&old.zigzag),
                 &settings,
                 &Control::new(),
@@ -272,9 +273,9 @@ fn replan_mid_mission(cr: &mut Criterion) {
         b.iter_batched(
             || {
                 let result = std::sync::Arc::new(old.clone());
-                (req.clone(), problem_for_held.clone(), result)
+                (req.clone(), mission_for_held.clone(), result)
             },
-            |(request, problem, result)| HeldPlan::new(request, problem, result),
+            |(request, mission, result)| HeldPlan::new(request, mission, result),
             criterion::BatchSize::SmallInput,
         )
     });

@@ -159,10 +159,10 @@ fn main() {
             let out = std::path::Path::new(&args[2]);
             let req = fm2cover::examples::paper();
             let limits = Limits::default();
-            let problem = req.parse(&limits).unwrap();
-            let r = fm2cover::plan::plan(&req, &limits, &Control::new()).unwrap();
-            let map = &problem.map;
-            let p = &problem.params;
+            let mission = req.parse(&limits).unwrap();
+            let r = fm2cover::plan::plan(&mission, &limits, &Control::new()).unwrap();
+            let map = &mission.map;
+            let p = &mission.params;
             let whole = Window {
                 i0: 0,
                 j0: 0,
@@ -190,11 +190,11 @@ fn main() {
             let out = std::path::Path::new(&args[2]);
             let req = fm2cover::examples::paper();
             let limits = Limits::default();
-            let problem = req.parse(&limits).unwrap();
-            let r = fm2cover::plan::plan(&req, &limits, &Control::new()).unwrap();
-            let map = &problem.map;
+            let mission = req.parse(&limits).unwrap();
+            let r = fm2cover::plan::plan(&mission, &limits, &Control::new()).unwrap();
+            let map = &mission.map;
             let (w, h, c) = (map.width(), map.height(), map.cell_size());
-            let mask = fm2::corridor_mask(w, h, c, &r.zigzag, problem.params.corridor_radius_m);
+            let mask = fm2::corridor_mask(w, h, c, &r.zigzag, mission.params.corridor_radius_m);
             let mut w2 = Vec::new();
             let ms = median_ms(usize_at(3), || w2 = fm2::velocity_2d(&mask, w, h, c, 1.0));
             std::fs::write(

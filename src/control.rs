@@ -2,6 +2,7 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::time::Instant;
 
 /// A stage of the pipeline, as reported in progress.
 #[derive(
@@ -90,4 +91,9 @@ impl Control {
             f(stage, fraction.clamp(0.0, 1.0));
         }
     }
+}
+
+/// Milliseconds since `start`: how every stage reports its timings.
+pub fn elapsed_ms(start: Instant) -> f64 {
+    start.elapsed().as_secs_f64() * 1e3
 }

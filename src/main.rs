@@ -339,7 +339,7 @@ fn run_plan(
     let control = Control::new().with_progress(|stage, fraction| {
         tracing::debug!(?stage, fraction, "progress");
     });
-    let result = match plan::plan(&request, &Limits::default(), &control) {
+    let result = match plan::plan_request(&request, &Limits::default(), &control) {
         Ok(r) => r,
         Err(e) => return report(&e),
     };

@@ -14,7 +14,7 @@ use super::format::render;
 use super::telemetry::record_timings;
 use super::AppState;
 use crate::jobs::{rfc3339, JobSnapshot, JobStatus, Planned, Progress};
-use crate::plan::{plan_and_keep, PlanResult};
+use crate::plan::{plan, validate, PlanResult};
 use crate::request::PlanRequest;
 
 /// A queued job.
@@ -85,11 +85,13 @@ pub(super) fn planned(
 ) -> impl FnOnce(&crate::control::Control) -> Result<Planned, crate::plan::PlanError> + Send + 'static
 {
     move |control| {
-        let (result, problem) = plan_and_keep(&request, &limits, control)?;
+        let (mission, validate_ms) = validate(&request, &limits, control)?;
+        let mut result = plan(&mission, &limits, control)?;
+        result.timings_ms.add_validate(validate_ms);
         record_timings("plan", &result.timings_ms);
         Ok(Planned {
             result,
-            keep: Some((request, problem)),
+            keep: Some((request, mission)),
         })
     }
 }

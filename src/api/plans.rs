@@ -10,7 +10,7 @@ use super::jobs::planned;
 use super::telemetry::record_timings;
 use super::AppState;
 use crate::jobs::RunError;
-use crate::plan::{plan_zigzag, PlanResult, ZigzagResult};
+use crate::plan::{zigzag_request, PlanResult, ZigzagResult};
 use crate::request::PlanRequest;
 
 impl From<RunError> for ApiError {
@@ -85,7 +85,7 @@ pub async fn post_zigzag(
     let result: ZigzagResult = app
         .jobs
         .run(move |control| {
-            let r = plan_zigzag(&request, &limits, control);
+            let r = zigzag_request(&request, &limits, control);
             if let Ok(r) = &r {
                 record_timings("zigzag", &r.timings_ms);
             }

@@ -2,7 +2,7 @@
 
 use std::time::Instant;
 
-use crate::control::{Cancelled, Control, Stage};
+use crate::control::{elapsed_ms, Cancelled, Control, Stage};
 use crate::fmm::{self, DescentSettings};
 use crate::terrain::Map;
 
@@ -108,10 +108,6 @@ pub struct Fm2Path {
     pub timings: Fm2Timings,
 }
 
-fn ms(t: Instant) -> f64 {
-    t.elapsed().as_secs_f64() * 1e3
-}
-
 /// Plan the FM² path along `zigzag` (the flown polyline, bands and sampled arcs).
 pub fn plan_path(
     map: &Map,
@@ -182,7 +178,7 @@ pub fn solve_between(
         });
     }
     let w2 = velocity_2d(&mask, wx, wy, c, s.w_max);
-    let velocity = ms(t);
+    let velocity = elapsed_ms(t);
     control.checkpoint()?;
 
     let t = Instant::now();
@@ -195,7 +191,7 @@ pub fn solve_between(
         s.p2,
         s.speed_floor,
     );
-    let flight_level = ms(t);
+    let flight_level = elapsed_ms(t);
     control.report(Stage::Velocity, 1.0);
     control.checkpoint()?;
 
@@ -211,7 +207,7 @@ pub fn solve_between(
         None
     };
     let times = fmm::arrival_times_cancellable(shape, c, &speed, &sources, stop, &cancelled)?;
-    let arrival = ms(t);
+    let arrival = elapsed_ms(t);
     control.report(Stage::Arrival, 1.0);
 
     let t = Instant::now();
@@ -248,7 +244,7 @@ pub fn solve_between(
         *p = goal;
     }
     follow_terrain(map, &mut points, s.flight_level_m);
-    let descent = ms(t);
+    let descent = elapsed_ms(t);
     control.report(Stage::Path, 1.0);
     Ok(Fm2Path {
         points,

@@ -653,28 +653,25 @@ mod tests {
     }
 
     fn example_plan(c: &Control) -> Result<PlanResult, PlanError> {
-        crate::plan::plan(&crate::examples::paper(), &Limits::default(), c)
+        crate::plan::plan_request(&crate::examples::paper(), &Limits::default(), c)
     }
 
     fn example_kept(c: &Control) -> Result<Planned, PlanError> {
         let request = crate::examples::paper();
-        let (result, problem) = crate::plan::plan_and_keep(&request, &Limits::default(), c)?;
+        let (mission, _) = crate::plan::validate(&request, &Limits::default(), c)?;
+        let result = crate::plan::plan(&mission, &Limits::default(), c)?;
         Ok(Planned {
             result,
-            keep: Some((request, problem)),
+            keep: Some((request, mission)),
         })
     }
 
     #[tokio::test]
     async fn held_plans_stay_within_their_memory_budget_and_leave_with_their_jobs() {
         let one = {
-            let (result, problem) = crate::plan::plan_and_keep(
-                &crate::examples::paper(),
-                &Limits::default(),
-                &Control::new(),
-            )
-            .unwrap();
-            HeldPlan::new(crate::examples::paper(), problem, Arc::new(result)).bytes()
+            let mission = crate::examples::paper().parse(&Limits::default()).unwrap();
+            let result = crate::plan::plan(&mission, &Limits::default(), &Control::new()).unwrap();
+            HeldPlan::new(crate::examples::paper(), mission, Arc::new(result)).bytes()
         };
         assert!(one > 118 * 87 * 24, "{one} bytes");
         // Room for one and a half: the second job's plan pushes the first one's out.

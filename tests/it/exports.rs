@@ -15,7 +15,7 @@ use fm2cover::export::waypoints::{
 };
 use fm2cover::export::wpl::wpl;
 use fm2cover::export::{plan_geojson, ExportError};
-use fm2cover::plan::{plan, PlanResult};
+use fm2cover::plan::{plan_request, PlanResult};
 use fm2cover::request::Limits;
 use fm2cover::terrain::{GeoOrigin, Map};
 
@@ -32,7 +32,8 @@ fn example() -> &'static Example {
     static EXAMPLE: OnceLock<Example> = OnceLock::new();
     EXAMPLE.get_or_init(|| {
         let req = examples::paper();
-        let result = plan(&req, &Limits::default(), &Control::new()).expect("the example plans");
+        let result =
+            plan_request(&req, &Limits::default(), &Control::new()).expect("the example plans");
         let map = req
             .parse(&Limits::default())
             .expect("the example is valid")
@@ -456,7 +457,8 @@ fn the_kml_document_parses_with_the_area_the_zigzag_and_the_absolute_3d_path() {
 fn without_an_origin_the_mission_files_are_refused() {
     let mut req = examples::paper();
     req.map.origin = None;
-    let result = plan(&req, &Limits::default(), &Control::new()).expect("plans without origin");
+    let result =
+        plan_request(&req, &Limits::default(), &Control::new()).expect("plans without origin");
     let map = req.parse(&Limits::default()).unwrap().map;
     let w = simplify_path(&map, &result.path, 10.0, 2.5);
     let options = MissionOptions::default();

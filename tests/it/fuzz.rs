@@ -49,7 +49,7 @@ fn exercise(body: &[u8]) {
     let _ = check_declared_sizes(body, &limits());
     if let Ok(request) = read_request(body) {
         if request.parse(&limits()).is_ok() {
-            let _ = fm2cover::plan::plan_zigzag(&request, &limits(), &Control::new());
+            let _ = fm2cover::plan::zigzag_request(&request, &limits(), &Control::new());
         }
     }
 }

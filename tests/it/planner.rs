@@ -1,7 +1,7 @@
 //! The whole pipeline on flat and mountainous terrain (issue 2).
 
 use fm2cover::control::Control;
-use fm2cover::plan::{plan, PlanError, PlanResult};
+use fm2cover::plan::{plan_request, PlanError, PlanResult};
 use fm2cover::request::{AreaSpec, Limits, MapSpec, ParamsSpec, PlanRequest};
 use fm2cover::terrain::Obstacle;
 
@@ -36,7 +36,7 @@ fn flat_request() -> PlanRequest {
 }
 
 fn run(req: &PlanRequest) -> Result<PlanResult, PlanError> {
-    plan(req, &Limits::default(), &Control::new())
+    plan_request(req, &Limits::default(), &Control::new())
 }
 
 /// Distance from p to the polyline.

@@ -4,14 +4,14 @@ use std::sync::OnceLock;
 
 use fm2cover::control::Control;
 use fm2cover::export::waypoints::{distance_to_segment, first_blocked, simplify_path};
-use fm2cover::plan::{plan, PlanError, PlanResult};
+use fm2cover::plan::{plan_request, PlanError, PlanResult};
 use fm2cover::replan::{replan, replan_held, HeldPlan, NewObstacle, PositionSpec, ReplanRequest};
 use fm2cover::request::Limits;
 
 fn planned() -> &'static PlanResult {
     static PLAN: OnceLock<PlanResult> = OnceLock::new();
     PLAN.get_or_init(|| {
-        plan(
+        plan_request(
             &fm2cover::examples::paper(),
             &Limits::default(),
             &Control::new(),

@@ -1,0 +1,296 @@
+//! The pipeline: a checked [`Mission`] in, a plan out (DESIGN §1), with progress and
+//! cancellation through [`Control`].
+
+mod error;
+mod result;
+
+use std::time::Instant;
+
+use crate::control::{elapsed_ms, Control, Stage};
+use crate::coverage::{self, Zigzag};
+use crate::fm2::{self, Fm2Error, Fm2Settings, Fm2Timings};
+use crate::optimize::{self, Boundary, Bounds, DeError, Evaluation};
+use crate::request::{InvalidRequest, Limits, Mission, Params, PlanRequest};
+
+pub use error::PlanError;
+pub use result::{
+    adherence, grid_report, CostAngle, CoverageReport, DeReport, FlightLevelReport, GridReport,
+    PlanResult, Timings, ZigzagResult,
+};
+
+/// Arcs are drawn with points at most this many metres apart (and the corridor is
+/// rasterised from them): a fraction of the smallest sensible cell.
+const ARC_STEP_M: f64 = 2.0;
+
+/// FM²'s settings from a request's checked parameters and the deployment's limits.
+pub fn fm2_settings(p: &Params, limits: &Limits) -> Fm2Settings {
+    Fm2Settings {
+        flight_level_m: p.flight_level_m,
+        p1: p.p1,
+        p2: p.p2,
+        corridor_radius_m: p.corridor_radius_m,
+        w_max: p.w_max,
+        speed_floor: 1e-3,
+        max_cells: limits.max_fm2_cells,
+    }
+}
+
+/// Check `request` into its mission, reported as [`Stage::Validate`]; with the time
+/// it took (ms), for the result's `timings_ms.validate`.
+pub fn validate(
+    request: &PlanRequest,
+    limits: &Limits,
+    control: &Control,
+) -> Result<(Mission, f64), InvalidRequest> {
+    let t = Instant::now();
+    control.report(Stage::Validate, 0.0);
+    let mission = request.parse(limits)?;
+    control.report(Stage::Validate, 1.0);
+    Ok((mission, elapsed_ms(t)))
+}
+
+/// The whole pipeline of DESIGN §1 on a request as it arrives: [`validate`], then
+/// [`plan`].
+pub fn plan_request(
+    request: &PlanRequest,
+    limits: &Limits,
+    control: &Control,
+) -> Result<PlanResult, PlanError> {
+    let (mission, validate_ms) = validate(request, limits, control)?;
+    let mut result = plan(&mission, limits, control)?;
+    result.timings_ms.add_validate(validate_ms);
+    Ok(result)
+}
+
+/// Plan a checked mission: DE over α, FM² along the best zigzag, and the metrics.
+/// `timings_ms.validate` is left at 0 (see [`Timings::add_validate`]).
+pub fn plan(
+    mission: &Mission,
+    limits: &Limits,
+    control: &Control,
+) -> Result<PlanResult, PlanError> {
+    let t0 = Instant::now();
+    let zz = best_zigzag(mission, control)?;
+    let p = &mission.params;
+    let map = &mission.map;
+    let settings = fm2_settings(p, limits);
+    let t = Instant::now();
+    let path = fm2::plan_path(map, &zz.zigzag, &settings, control).map_err(fm2_error)?;
+    let fm2_ms = elapsed_ms(t);
+
+    let t = Instant::now();
+    let flight_level = adherence(map, p.flight_level_m, &path.points);
+    let waypoints = crate::export::waypoints::simplify_path(
+        map,
+        &path.points,
+        p.flight_level_m,
+        p.waypoint_tolerance_m,
+    );
+    let xy: Vec<[f64; 2]> = path.points.iter().map(|p| [p[0], p[1]]).collect();
+    let (area_m2, covered_fraction) =
+        coverage::footprint_coverage(mission.area.vertices(), &xy, p.band_spacing_m / 2.0);
+    let path_length_m = path
+        .points
+        .windows(2)
+        .map(|w| {
+            ((w[1][0] - w[0][0]).powi(2)
+                + (w[1][1] - w[0][1]).powi(2)
+                + (w[1][2] - w[0][2]).powi(2))
+            .sqrt()
+        })
+        .sum();
+    let metrics = elapsed_ms(t);
+    control.report(Stage::Done, 1.0);
+    let Fm2Timings {
+        velocity,
+        flight_level: flight_level_ms,
+        arrival,
+        descent,
+    } = path.timings;
+    Ok(PlanResult {
+        alpha_deg: zz.alpha_deg,
+        cost_m: zz.cost_m,
+        zigzag: zz.zigzag,
+        bands: zz.bands,
+        band_spacing_m: p.band_spacing_m,
+        path: path.points,
+        path_length_m,
+        de: zz.de,
+        flight_level,
+        coverage: CoverageReport {
+            area_m2,
+            covered_fraction,
+            zigzag_outside_m: zz.coverage.zigzag_outside_m,
+        },
+        waypoints,
+        corridor_columns: path.corridor_columns,
+        fm2_cells: path.window_cells,
+        grid: grid_report(map),
+        area: zz.area,
+        origin: zz.origin,
+        timings_ms: Timings {
+            validate: 0.0,
+            de: zz.timings_ms.de,
+            fm2: fm2_ms,
+            velocity,
+            flight_level: flight_level_ms,
+            arrival,
+            descent,
+            metrics: metrics + zz.timings_ms.metrics,
+            total: elapsed_ms(t0),
+        },
+    })
+}
+
+/// DE and the zigzag only (no FM²) on a request as it arrives: checked (timed, not
+/// reported as a stage), then [`plan_zigzag`].
+pub fn zigzag_request(
+    request: &PlanRequest,
+    limits: &Limits,
+    control: &Control,
+) -> Result<ZigzagResult, PlanError> {
+    let t = Instant::now();
+    let mission = request.parse(limits)?;
+    let validate_ms = elapsed_ms(t);
+    let mut result = plan_zigzag(&mission, control)?;
+    result.timings_ms.add_validate(validate_ms);
+    Ok(result)
+}
+
+/// DE and the zigzag of a checked mission, with the zigzag's footprint coverage.
+pub fn plan_zigzag(mission: &Mission, control: &Control) -> Result<ZigzagResult, PlanError> {
+    let t0 = Instant::now();
+    let mut zz = best_zigzag(mission, control)?;
+    let t = Instant::now();
+    // The footprint of the flown zigzag; arcs at 8 segments each keep the band ends
+    // exact and the buffer cheap.
+    let coarse = coverage::zigzag(mission.area.vertices(), zz.alpha_deg, zz.band_spacing_m)
+        .polyline(f64::INFINITY);
+    let (area_m2, covered_fraction) =
+        coverage::footprint_coverage(mission.area.vertices(), &coarse, zz.band_spacing_m / 2.0);
+    zz.coverage.area_m2 = area_m2;
+    zz.coverage.covered_fraction = covered_fraction;
+    zz.timings_ms.metrics += elapsed_ms(t);
+    zz.timings_ms.total = elapsed_ms(t0);
+    control.report(Stage::Done, 1.0);
+    Ok(zz)
+}
+
+/// DE over α on a checked mission, then the zigzag at α* and how much of it lies
+/// outside the area (its footprint coverage is left at 0: a plan measures the
+/// path's, [`plan_zigzag`] the zigzag's).
+pub fn best_zigzag(mission: &Mission, control: &Control) -> Result<ZigzagResult, PlanError> {
+    let p = &mission.params;
+    let polygon = mission.area.vertices();
+    let d = p.band_spacing_m;
+    let [lo, hi] = p.angle_range_deg;
+    let bounds = Bounds {
+        lo: vec![lo],
+        hi: vec![hi],
+        // A full turn is periodic; a partial range (the paper's [1°, 89°]) has walls.
+        boundary: if hi - lo >= 360.0 {
+            Boundary::Wrap
+        } else {
+            Boundary::Midpoint
+        },
+    };
+    let t = Instant::now();
+    let outcome = optimize::minimize(
+        |x: &[f64]| coverage::cost(polygon, x[0], d),
+        &bounds,
+        &p.de,
+        control,
+    )
+    .map_err(|e| match e {
+        DeError::Cancelled => PlanError::Cancelled,
+        other => PlanError::Infeasible {
+            pointer: "/params/de".into(),
+            message: other.to_string(),
+        },
+    })?;
+    let de_ms = elapsed_ms(t);
+    let stats = outcome.statistics();
+    let row = |e: &Evaluation| CostAngle {
+        cost_m: e.cost,
+        alpha_deg: e.x[0],
+    };
+    let mut mean = row(&stats.mean);
+    if bounds.boundary == Boundary::Wrap {
+        mean.alpha_deg = circular_mean_deg(outcome.evaluations.iter().map(|e| e.x[0]), lo);
+    }
+    let de = DeReport {
+        evaluations: outcome.evaluations.len(),
+        best: row(&stats.best),
+        worst: row(&stats.worst),
+        median: row(&stats.median),
+        mean,
+        population: p.de.population,
+        generations: p.de.generations,
+        seed: p.de.seed,
+    };
+    let t = Instant::now();
+    let alpha = outcome.best.x[0];
+    let zz: Zigzag = coverage::zigzag(polygon, alpha, d);
+    let line = zz.polyline(ARC_STEP_M);
+    let (outside, _) = coverage::outside_length(polygon, &line);
+    Ok(ZigzagResult {
+        alpha_deg: alpha,
+        cost_m: zz.cost_m,
+        zigzag: line,
+        bands: zz.bands,
+        band_spacing_m: d,
+        de,
+        coverage: CoverageReport {
+            area_m2: mission.area.area(),
+            covered_fraction: 0.0,
+            zigzag_outside_m: outside,
+        },
+        area: polygon.to_vec(),
+        origin: mission.map.origin().copied(),
+        timings_ms: Timings {
+            de: de_ms,
+            metrics: elapsed_ms(t),
+            ..Timings::default()
+        },
+    })
+}
+
+/// The circular mean of angles (degrees), placed in [lo, lo + 360). On a full turn
+/// the arithmetic mean is meaningless: 350° and 10° would average to 180°.
+fn circular_mean_deg(angles: impl Iterator<Item = f64>, lo: f64) -> f64 {
+    let (s, c) = angles.fold((0.0, 0.0), |(s, c), a| {
+        let r = a.to_radians();
+        (s + r.sin(), c + r.cos())
+    });
+    let mean = s.atan2(c).to_degrees();
+    lo + (mean - lo).rem_euclid(360.0)
+}
+
+fn fm2_error(e: Fm2Error) -> PlanError {
+    let pointer = match &e {
+        Fm2Error::Cancelled => return PlanError::Cancelled,
+        Fm2Error::LeavesMap { .. } | Fm2Error::TooLarge { .. } => "/area/polygon",
+        Fm2Error::Blocked { .. } => "/params/flight_level_m",
+        Fm2Error::CorridorCut { .. } => "/params/corridor_radius_m",
+        Fm2Error::Descent(_) => "",
+    };
+    PlanError::Infeasible {
+        pointer: pointer.into(),
+        message: e.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::circular_mean_deg;
+
+    #[test]
+    fn circular_mean_wraps_around_north() {
+        let m = circular_mean_deg([350.0, 10.0, 0.0].into_iter(), 0.0);
+        assert!(m.abs() < 1e-9 || (m - 360.0).abs() < 1e-9, "{m}");
+        let m = circular_mean_deg([80.0, 100.0].into_iter(), 0.0);
+        assert!((m - 90.0).abs() < 1e-9);
+        let m = circular_mean_deg([350.0, 340.0].into_iter(), 0.0);
+        assert!((m - 345.0).abs() < 1e-9);
+    }
+}
