@@ -19,7 +19,7 @@ use utoipa::ToSchema;
 use crate::control::{Control, Stage};
 use crate::coverage;
 use crate::fm2::{self, Fm2Error, Window};
-use crate::plan::{self, CostAngle, DeReport, PlanError, PlanResult, Timings};
+use crate::plan::{self, CostAngle, DeReport, Infeasible, PlanError, PlanResult, Timings};
 use crate::request::{
     AreaPolygon, AreaSpec, FieldError, InvalidRequest, Limits, MapSpec, Mission, ParamsSpec,
     PlanRequest,
@@ -418,10 +418,7 @@ fn replan_with(
     control.checkpoint()?;
 
     let settings = plan::fm2_settings(p, limits);
-    let fm2_error = |e: Fm2Error| PlanError::Infeasible {
-        pointer: "/position".into(),
-        message: e.to_string(),
-    };
+    let fm2_error = PlanError::from_position;
 
     // The old path from the UAV on: the held plan's, or FM² on the old map.
     let t = Instant::now();
@@ -751,17 +748,13 @@ fn blocking_obstacle(req: &ReplanRequest, used: &[usize], at: [f64; 2]) -> PlanE
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(n, _)| n);
     match nearest {
-        Some(n) => PlanError::Infeasible {
-            pointer: format!("/obstacles/{n}"),
-            message: format!(
-                "obstacle {n} closes the corridor near ({:.1}, {:.1}) m: no free way along the zigzag passes it",
-                at[0], at[1]
-            ),
-        },
-        None => PlanError::Infeasible {
-            pointer: "/position".into(),
-            message: format!("the corridor is cut near ({:.1}, {:.1}) m", at[0], at[1]),
-        },
+        Some(n) => Infeasible::ObstacleClosesCorridor {
+            obstacle: n,
+            x: at[0],
+            y: at[1],
+        }
+        .into(),
+        None => Infeasible::CorridorCut { x: at[0], y: at[1] }.into(),
     }
 }
 

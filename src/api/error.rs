@@ -98,9 +98,7 @@ impl From<PlanError> for ApiError {
     fn from(e: PlanError) -> Self {
         match e {
             PlanError::Invalid(InvalidRequest(errors)) => Self::Invalid(errors),
-            PlanError::Infeasible { pointer, message } => {
-                Self::Infeasible(FieldError::new(pointer, message))
-            }
+            PlanError::Infeasible(why) => Self::Infeasible(why.field_error()),
             // Only shutdown cancels a run that a client waits for.
             PlanError::Cancelled => Self::ShuttingDown,
         }
@@ -312,6 +310,7 @@ impl IntoResponse for ApiError {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fm2::Fm2Error;
 
     #[test]
     fn internal_errors_hide_their_details() {
@@ -322,16 +321,20 @@ mod tests {
 
     #[test]
     fn plan_errors_map_to_422_with_pointers() {
-        let e: ApiError = PlanError::Infeasible {
-            pointer: "/params/flight_level_m".into(),
-            message: "start inside terrain".into(),
-        }
-        .into();
+        let blocked = Fm2Error::Blocked {
+            what: "start",
+            x: 15.0,
+            y: 25.0,
+        };
+        let e: ApiError = PlanError::from(blocked.clone()).into();
         let p = e.problem();
         assert_eq!(
             (p.status, p.errors[0].pointer.as_str()),
             (422, "/params/flight_level_m")
         );
+        // The wire shows the core's own words, at the problem's detail and its field.
+        assert_eq!(p.detail, blocked.to_string());
+        assert_eq!(p.errors[0].message, blocked.to_string());
         assert_eq!(p.kind, "urn:fm2cover:problem:infeasible");
         let e: ApiError = Failure::TimeLimit(Duration::from_secs(3)).into();
         assert_eq!(e.status(), StatusCode::UNPROCESSABLE_ENTITY);

@@ -64,9 +64,12 @@ pub enum Fm2Error {
         /// The limit.
         limit: u64,
     },
+    /// The zigzag has no points, so there is no start or goal.
+    #[error("gradient descent failed: empty zigzag")]
+    EmptyZigzag,
     /// Gradient descent failed (a defect: the arrival times always lead to the goal).
     #[error("gradient descent failed: {0}")]
-    Descent(String),
+    Descent(#[from] fmm::DescentError),
     /// Cancelled at a checkpoint.
     #[error("cancelled")]
     Cancelled,
@@ -123,7 +126,7 @@ pub fn plan_path(
         return Err(Fm2Error::LeavesMap { x: p[0], y: p[1] });
     }
     let (Some(&first), Some(&last)) = (zigzag.first(), zigzag.last()) else {
-        return Err(Fm2Error::Descent("empty zigzag".into()));
+        return Err(Fm2Error::EmptyZigzag);
     };
     let start = flight_point(map, first, s.flight_level_m).ok_or(Fm2Error::Blocked {
         what: "start",
@@ -234,8 +237,7 @@ pub fn solve_between(
         max_steps: 40 * (shape.nx + shape.ny + shape.nz) + 20 * corridor_columns,
         ..DescentSettings::default()
     };
-    let path = fmm::descend(shape, &times, window.to_grid(map, start), g, &settings)
-        .map_err(|e| Fm2Error::Descent(e.to_string()))?;
+    let path = fmm::descend(shape, &times, window.to_grid(map, start), g, &settings)?;
     let mut points: Vec<[f64; 3]> = path.into_iter().map(|q| window.to_metres(map, q)).collect();
     if let Some(p) = points.first_mut() {
         *p = start;

@@ -8,11 +8,11 @@ use std::time::Instant;
 
 use crate::control::{elapsed_ms, Control, Stage};
 use crate::coverage::{self, Zigzag};
-use crate::fm2::{self, Fm2Error, Fm2Settings, Fm2Timings};
-use crate::optimize::{self, Boundary, Bounds, DeError, Evaluation};
+use crate::fm2::{self, Fm2Settings, Fm2Timings};
+use crate::optimize::{self, Boundary, Bounds, Evaluation};
 use crate::request::{InvalidRequest, Limits, Mission, Params, PlanRequest};
 
-pub use error::PlanError;
+pub use error::{Infeasible, PlanError};
 pub use result::{
     adherence, grid_report, CostAngle, CoverageReport, DeReport, FlightLevelReport, GridReport,
     PlanResult, Timings, ZigzagResult,
@@ -75,7 +75,7 @@ pub fn plan(
     let map = &mission.map;
     let settings = fm2_settings(p, limits);
     let t = Instant::now();
-    let path = fm2::plan_path(map, &zz.zigzag, &settings, control).map_err(fm2_error)?;
+    let path = fm2::plan_path(map, &zz.zigzag, &settings, control)?;
     let fm2_ms = elapsed_ms(t);
 
     let t = Instant::now();
@@ -200,14 +200,7 @@ pub fn best_zigzag(mission: &Mission, control: &Control) -> Result<ZigzagResult,
         &bounds,
         &p.de,
         control,
-    )
-    .map_err(|e| match e {
-        DeError::Cancelled => PlanError::Cancelled,
-        other => PlanError::Infeasible {
-            pointer: "/params/de".into(),
-            message: other.to_string(),
-        },
-    })?;
+    )?;
     let de_ms = elapsed_ms(t);
     let stats = outcome.statistics();
     let row = |e: &Evaluation| CostAngle {
@@ -264,20 +257,6 @@ fn circular_mean_deg(angles: impl Iterator<Item = f64>, lo: f64) -> f64 {
     });
     let mean = s.atan2(c).to_degrees();
     lo + (mean - lo).rem_euclid(360.0)
-}
-
-fn fm2_error(e: Fm2Error) -> PlanError {
-    let pointer = match &e {
-        Fm2Error::Cancelled => return PlanError::Cancelled,
-        Fm2Error::LeavesMap { .. } | Fm2Error::TooLarge { .. } => "/area/polygon",
-        Fm2Error::Blocked { .. } => "/params/flight_level_m",
-        Fm2Error::CorridorCut { .. } => "/params/corridor_radius_m",
-        Fm2Error::Descent(_) => "",
-    };
-    PlanError::Infeasible {
-        pointer: pointer.into(),
-        message: e.to_string(),
-    }
 }
 
 #[cfg(test)]

@@ -1082,7 +1082,9 @@ async fn replan_reuses_a_held_plan_and_names_an_obstacle_that_closes_the_corrido
         {"polygon": [[x - 5.0, y - 60.0], [x + 5.0, y - 60.0], [x + 5.0, y + 60.0], [x - 5.0, y + 60.0]], "top_m": 10000}
     ]);
     let p = problem(app.post_json("/v1/replan", &body).await, 422, "infeasible").await;
-    assert_eq!(first_error(&p).0, "/obstacles/1", "{p}");
+    let (pointer, message) = first_error(&p);
+    assert_eq!(pointer, "/obstacles/1", "{p}");
+    assert!(message.contains("closes the corridor"), "{message}");
     // A plan id the service does not hold.
     body["plan_id"] = json!("00000000-0000-4000-8000-000000000000");
     problem(

@@ -1,7 +1,8 @@
 //! The whole pipeline on flat and mountainous terrain (issue 2).
 
 use fm2cover::control::Control;
-use fm2cover::plan::{plan_request, PlanError, PlanResult};
+use fm2cover::fm2::Fm2Error;
+use fm2cover::plan::{plan_request, Infeasible, PlanError, PlanResult};
 use fm2cover::request::{AreaSpec, Limits, MapSpec, ParamsSpec, PlanRequest};
 use fm2cover::terrain::Obstacle;
 
@@ -185,8 +186,8 @@ fn a_wall_across_the_corridor_up_to_the_top_is_a_clear_error() {
         top_m: 1000.0,
     }];
     match run(&req) {
-        Err(PlanError::Infeasible { message, .. }) => {
-            assert!(message.contains("cut the corridor"), "{message}")
+        Err(PlanError::Infeasible(why @ Infeasible::Fm2(Fm2Error::CorridorCut { .. }))) => {
+            assert_eq!(why.pointer(), "/params/corridor_radius_m")
         }
         other => panic!("expected a cut corridor, got {other:?}"),
     }
@@ -197,9 +198,8 @@ fn an_area_at_the_maps_edge_makes_the_zigzag_leave_the_map() {
     let mut req = flat_request();
     req.area.polygon = Some(vec![[0.0, 0.0], [400.0, 0.0], [400.0, 300.0], [0.0, 300.0]]);
     match run(&req) {
-        Err(PlanError::Infeasible { pointer, message }) => {
-            assert_eq!(pointer, "/area/polygon");
-            assert!(message.contains("leaves the map"), "{message}");
+        Err(PlanError::Infeasible(why @ Infeasible::Fm2(Fm2Error::LeavesMap { .. }))) => {
+            assert_eq!(why.pointer(), "/area/polygon")
         }
         other => panic!("expected the zigzag to leave the map, got {other:?}"),
     }

@@ -4,7 +4,7 @@ use std::sync::OnceLock;
 
 use fm2cover::control::Control;
 use fm2cover::export::waypoints::{distance_to_segment, first_blocked, simplify_path};
-use fm2cover::plan::{plan_request, PlanError, PlanResult};
+use fm2cover::plan::{plan_request, Infeasible, PlanError, PlanResult};
 use fm2cover::replan::{replan, replan_held, HeldPlan, NewObstacle, PositionSpec, ReplanRequest};
 use fm2cover::request::Limits;
 
@@ -206,10 +206,9 @@ fn a_wall_across_the_corridor_is_a_422_naming_the_obstacle() {
     };
     let req = request(0.4, vec![harmless, wall]);
     match replan(&req, &Limits::default(), &Control::new(), Some(old)) {
-        Err(PlanError::Infeasible { pointer, message }) => {
-            assert_eq!(pointer, "/obstacles/1", "{message}");
-            assert!(message.contains("closes the corridor"), "{message}");
-        }
+        Err(PlanError::Infeasible(
+            why @ Infeasible::ObstacleClosesCorridor { obstacle: 1, .. },
+        )) => assert_eq!(why.pointer(), "/obstacles/1"),
         other => panic!("expected a closed corridor, got {other:?}"),
     }
 }
