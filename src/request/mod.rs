@@ -57,6 +57,11 @@ impl std::fmt::Display for FieldError {
     }
 }
 
+/// An object key as a JSON Pointer token: `~` and `/` escaped (RFC 6901 §3).
+fn pointer_token(key: &str) -> String {
+    key.replace('~', "~0").replace('/', "~1")
+}
+
 /// The request was read but some values are unusable.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("invalid request: {}", .0.iter().map(ToString::to_string).collect::<Vec<_>>().join("; "))]

@@ -1,6 +1,6 @@
 //! Finding the non-finite numbers (`NaN`, `Infinity`, `1e999`) of a body that is JSON but for them.
 
-use super::FieldError;
+use super::{pointer_token, FieldError};
 
 /// Deeper nesting than serde_json's own limit is not worth reading.
 const MAX_DEPTH: usize = 256;
@@ -61,7 +61,7 @@ impl Scanner<'_> {
     fn pointer(&self) -> String {
         self.path
             .iter()
-            .map(|k| format!("/{}", k.replace('~', "~0").replace('/', "~1")))
+            .map(|k| format!("/{}", pointer_token(k)))
             .collect()
     }
 

@@ -6,7 +6,7 @@ use serde::Deserialize;
 use super::limits::Limits;
 use super::map::check_sizes;
 use super::wire::{object, PlanRequest};
-use super::{non_finite, FieldError};
+use super::{non_finite, pointer_token, FieldError};
 
 /// Read a request body: [`ReadError::Syntax`] exactly when the body is not JSON
 /// (trailing characters included); any other error — a wrong type, an unknown
@@ -127,7 +127,7 @@ fn pointer_of(path: &serde_path_to_error::Path) -> String {
             Segment::Seq { index } => out.push_str(&format!("/{index}")),
             Segment::Map { key } => {
                 out.push('/');
-                out.push_str(&key.replace('~', "~0").replace('/', "~1"));
+                out.push_str(&pointer_token(key));
             }
             Segment::Enum { .. } | Segment::Unknown => {}
         }
