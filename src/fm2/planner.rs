@@ -2,7 +2,7 @@
 
 use std::time::Instant;
 
-use crate::control::{Cancelled, Control, Stage};
+use crate::control::{elapsed_ms, Cancelled, Control, Stage};
 use crate::fmm::{self, DescentSettings};
 use crate::terrain::Map;
 
@@ -64,9 +64,12 @@ pub enum Fm2Error {
         /// The limit.
         limit: u64,
     },
+    /// The zigzag has no points, so there is no start or goal.
+    #[error("gradient descent failed: empty zigzag")]
+    EmptyZigzag,
     /// Gradient descent failed (a defect: the arrival times always lead to the goal).
     #[error("gradient descent failed: {0}")]
-    Descent(String),
+    Descent(#[from] fmm::DescentError),
     /// Cancelled at a checkpoint.
     #[error("cancelled")]
     Cancelled,
@@ -108,10 +111,6 @@ pub struct Fm2Path {
     pub timings: Fm2Timings,
 }
 
-fn ms(t: Instant) -> f64 {
-    t.elapsed().as_secs_f64() * 1e3
-}
-
 /// Plan the FM² path along `zigzag` (the flown polyline, bands and sampled arcs).
 pub fn plan_path(
     map: &Map,
@@ -127,7 +126,7 @@ pub fn plan_path(
         return Err(Fm2Error::LeavesMap { x: p[0], y: p[1] });
     }
     let (Some(&first), Some(&last)) = (zigzag.first(), zigzag.last()) else {
-        return Err(Fm2Error::Descent("empty zigzag".into()));
+        return Err(Fm2Error::EmptyZigzag);
     };
     let start = flight_point(map, first, s.flight_level_m).ok_or(Fm2Error::Blocked {
         what: "start",
@@ -182,7 +181,7 @@ pub fn solve_between(
         });
     }
     let w2 = velocity_2d(&mask, wx, wy, c, s.w_max);
-    let velocity = ms(t);
+    let velocity = elapsed_ms(t);
     control.checkpoint()?;
 
     let t = Instant::now();
@@ -195,7 +194,7 @@ pub fn solve_between(
         s.p2,
         s.speed_floor,
     );
-    let flight_level = ms(t);
+    let flight_level = elapsed_ms(t);
     control.report(Stage::Velocity, 1.0);
     control.checkpoint()?;
 
@@ -211,7 +210,7 @@ pub fn solve_between(
         None
     };
     let times = fmm::arrival_times_cancellable(shape, c, &speed, &sources, stop, &cancelled)?;
-    let arrival = ms(t);
+    let arrival = elapsed_ms(t);
     control.report(Stage::Arrival, 1.0);
 
     let t = Instant::now();
@@ -238,8 +237,7 @@ pub fn solve_between(
         max_steps: 40 * (shape.nx + shape.ny + shape.nz) + 20 * corridor_columns,
         ..DescentSettings::default()
     };
-    let path = fmm::descend(shape, &times, window.to_grid(map, start), g, &settings)
-        .map_err(|e| Fm2Error::Descent(e.to_string()))?;
+    let path = fmm::descend(shape, &times, window.to_grid(map, start), g, &settings)?;
     let mut points: Vec<[f64; 3]> = path.into_iter().map(|q| window.to_metres(map, q)).collect();
     if let Some(p) = points.first_mut() {
         *p = start;
@@ -248,7 +246,7 @@ pub fn solve_between(
         *p = goal;
     }
     follow_terrain(map, &mut points, s.flight_level_m);
-    let descent = ms(t);
+    let descent = elapsed_ms(t);
     control.report(Stage::Path, 1.0);
     Ok(Fm2Path {
         points,
