@@ -995,7 +995,9 @@ fn parse_map(spec: &MapSpec, limits: &Limits, errors: &mut Vec<FieldError>) -> O
                 ));
             }
         }
-        let grid = match parse_esri_ascii(text) {
+        // The file's ncols × nrows are the map's columns: refused from the header.
+        let max_columns = usize::try_from(limits.max_columns).unwrap_or(usize::MAX);
+        let grid = match parse_esri_ascii(text, max_columns) {
             Ok(g) => g,
             Err(e) => {
                 errors.push(FieldError::new("/map/esri_ascii", e.to_string()));
