@@ -44,6 +44,8 @@ pub enum ApiError {
         /// The limit in bytes.
         limit: usize,
     },
+    /// The body was refused while it was read, or cannot be decoded.
+    Body(BodyError),
     /// Values of the request are unusable (each with its pointer).
     Invalid(Vec<FieldError>),
     /// The request is valid but has no path.
@@ -128,6 +130,7 @@ impl ApiError {
         match self {
             Self::MalformedJson(_) | Self::BadParameter { .. } => StatusCode::BAD_REQUEST,
             Self::UnsupportedMediaType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            Self::Body(e) => e.status(),
             Self::PayloadTooLarge { .. } => StatusCode::PAYLOAD_TOO_LARGE,
             Self::Invalid(_)
             | Self::Infeasible(_)
@@ -144,7 +147,18 @@ impl ApiError {
         }
     }
 
-    /// The problem document (what the client sees).
+    /// Whether the request's body is refused before it is all read: the
+    /// connection then cannot carry another request, and the answer says it closes.
+    pub fn leaves_the_body_unread(&self) -> bool {
+        matches!(
+            self,
+            Self::PayloadTooLarge { .. }
+                | Self::Body(BodyError::Timeout(_) | BodyError::Busy { .. })
+        )
+    }
+
+    /// The problem document (what the client sees). Every text in it is cut by
+    /// [`clip_echo`], so that no name or value of the request is echoed at length.
     pub fn problem(&self) -> Problem {
         let (slug, title, detail, errors): (&str, &str, String, Vec<FieldError>) = match self {
             Self::MalformedJson(m) => (
@@ -168,15 +182,26 @@ impl ApiError {
                 format!("the body exceeds the limit of {limit} bytes"),
                 vec![],
             ),
-            Self::Invalid(errors) => (
-                "invalid-request",
-                "Invalid request",
-                match errors.as_slice() {
-                    [one] => one.to_string(),
-                    many => format!("{} fields are invalid", many.len()),
-                },
-                errors.clone(),
-            ),
+            Self::Body(e) => {
+                let (slug, title, detail) = e.parts();
+                (slug, title, detail, vec![])
+            }
+            Self::Invalid(errors) => {
+                // Cut before anything is copied or formatted: a field may echo megabytes.
+                let listed: Vec<FieldError> = errors
+                    .iter()
+                    .take(MAX_LISTED_ERRORS)
+                    .map(clip_field)
+                    .collect();
+                let detail = match (listed.as_slice(), errors.len()) {
+                    ([one], 1) => one.to_string(),
+                    (_, n) if n > MAX_LISTED_ERRORS => {
+                        format!("{n} fields are invalid (the first {MAX_LISTED_ERRORS} are listed)")
+                    }
+                    (_, n) => format!("{n} fields are invalid"),
+                };
+                ("invalid-request", "Invalid request", detail, listed)
+            }
             Self::Infeasible(e) => (
                 "infeasible",
                 "No path for this request",
@@ -268,10 +293,106 @@ impl ApiError {
             kind: format!("urn:fm2cover:problem:{slug}"),
             title: title.into(),
             status: self.status().as_u16(),
-            detail,
-            errors,
+            detail: clip_echo(&detail),
+            errors: errors.iter().map(clip_field).collect(),
         }
     }
+}
+
+/// Why a body was refused while it was read, or cannot be decoded.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BodyError {
+    /// The body is compressed (a `Content-Encoding` other than `identity`).
+    Encoding(String),
+    /// The body did not arrive within the body timeout.
+    Timeout(Duration),
+    /// Reading it would take the bodies being read at once past their budget.
+    Busy {
+        /// The budget in bytes.
+        budget: usize,
+    },
+}
+
+impl BodyError {
+    /// The HTTP status.
+    pub fn status(&self) -> StatusCode {
+        match self {
+            Self::Encoding(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            Self::Timeout(_) => StatusCode::REQUEST_TIMEOUT,
+            Self::Busy { .. } => StatusCode::SERVICE_UNAVAILABLE,
+        }
+    }
+
+    /// The problem's type slug, title and detail.
+    fn parts(&self) -> (&'static str, &'static str, String) {
+        match self {
+            Self::Encoding(coding) => (
+                "unsupported-encoding",
+                "Unsupported content encoding",
+                format!(
+                    "the body is sent with Content-Encoding {coding}, which this service does not decode: send it uncompressed"
+                ),
+            ),
+            Self::Timeout(limit) => (
+                "body-timeout",
+                "The body took too long",
+                format!(
+                    "the body did not arrive within the body timeout of {:.0} s",
+                    limit.as_secs_f64()
+                ),
+            ),
+            Self::Busy { budget } => (
+                "bodies-busy",
+                "Too many bodies at once",
+                format!(
+                    "the bodies being read at once would take more than their budget of {budget} bytes: retry after the Retry-After seconds"
+                ),
+            ),
+        }
+    }
+}
+
+/// `e` with its pointer and message cut by [`clip_echo`].
+fn clip_field(e: &FieldError) -> FieldError {
+    FieldError::new(clip_echo(&e.pointer), clip_echo(&e.message))
+}
+
+/// Most characters of one word (a run without white space) in a problem's texts:
+/// longer words are names or values of the request, cut to this prefix and `…`.
+pub const MAX_ECHOED_WORD: usize = 64;
+/// Most characters of one text (the detail, a pointer, a message) of a problem.
+pub const MAX_PROBLEM_TEXT: usize = 1024;
+/// Most field errors a problem lists.
+pub const MAX_LISTED_ERRORS: usize = 100;
+
+/// `text` with every word over [`MAX_ECHOED_WORD`] characters cut to that prefix
+/// and `…`, and the whole cut to [`MAX_PROBLEM_TEXT`] characters and `…`: the
+/// service's own words are short, so what this cuts is a request's name or value
+/// echoed back. Reads no further into `text` than the result needs.
+///
+/// ```
+/// use fm2cover::api::error::clip_echo;
+/// let name = "k".repeat(5_000_000);
+/// let cut = clip_echo(&format!("unknown field `{name}`, expected `map`"));
+/// assert_eq!(cut, format!("unknown field `{}… expected `map`", "k".repeat(63)));
+/// ```
+pub fn clip_echo(text: &str) -> String {
+    let mut out = String::new();
+    let (mut word, mut chars) = (0, 0);
+    for c in text.chars() {
+        if chars == MAX_PROBLEM_TEXT {
+            out.push('…');
+            break;
+        }
+        word = if c.is_whitespace() { 0 } else { word + 1 };
+        match word.cmp(&(MAX_ECHOED_WORD + 1)) {
+            std::cmp::Ordering::Less => out.push(c),
+            std::cmp::Ordering::Equal => out.push('…'),
+            std::cmp::Ordering::Greater => continue,
+        }
+        chars += 1;
+    }
+    out
 }
 
 impl IntoResponse for ApiError {
@@ -288,12 +409,25 @@ impl IntoResponse for ApiError {
         )
             .into_response();
         let headers = response.headers_mut();
+        if self.leaves_the_body_unread() {
+            headers.insert(header::CONNECTION, HeaderValue::from_static("close"));
+        }
         match self {
             Self::QueueFull { .. } => {
                 headers.insert(header::RETRY_AFTER, RETRY_AFTER_FULL_S.into());
             }
             Self::ShuttingDown => {
                 headers.insert(header::RETRY_AFTER, RETRY_AFTER_SHUTDOWN_S.into());
+            }
+            Self::Body(BodyError::Busy { .. }) => {
+                headers.insert(header::RETRY_AFTER, RETRY_AFTER_FULL_S.into());
+            }
+            Self::Body(BodyError::Encoding(_)) => {
+                // RFC 7694: the codings this service takes.
+                headers.insert(
+                    header::ACCEPT_ENCODING,
+                    HeaderValue::from_static("identity"),
+                );
             }
             Self::Unauthorized { wrong } => {
                 let value = if wrong {
@@ -335,5 +469,47 @@ mod tests {
         assert_eq!(p.kind, "urn:fm2cover:problem:infeasible");
         let e: ApiError = Failure::TimeLimit(Duration::from_secs(3)).into();
         assert_eq!(e.status(), StatusCode::UNPROCESSABLE_ENTITY);
+    }
+
+    #[test]
+    fn echoed_names_are_cut_short_in_every_text_of_a_problem() {
+        let name = "k".repeat(1_000_000);
+        let e = ApiError::Invalid(vec![FieldError::new(
+            format!("/{name}"),
+            format!("unknown field `{name}`, expected one of `map`, `area`"),
+        )]);
+        let p = e.problem();
+        let size = serde_json::to_string(&p).unwrap().len();
+        assert!(size < 1024, "{size} bytes");
+        assert_eq!(p.errors[0].pointer, format!("/{}…", "k".repeat(63)));
+        assert!(p.errors[0]
+            .message
+            .ends_with("expected one of `map`, `area`"));
+        assert!(p.detail.starts_with("/kkk"), "{}", p.detail);
+        // A long text of short words is cut as a whole.
+        let words = "ab ".repeat(100_000);
+        let cut = clip_echo(&words);
+        assert_eq!(cut.chars().count(), MAX_PROBLEM_TEXT + 1);
+        assert!(cut.ends_with('…'));
+        // Cut on characters, never inside one.
+        let wide = "é".repeat(100);
+        assert_eq!(clip_echo(&wide), format!("{}…", "é".repeat(64)));
+        // The service's own words pass unchanged.
+        let own = "the body exceeds the limit of 8388608 bytes";
+        assert_eq!(clip_echo(own), own);
+    }
+
+    #[test]
+    fn a_problem_lists_at_most_a_hundred_field_errors() {
+        let errors = (0..5000)
+            .map(|i| FieldError::new(format!("/map/obstacles/{i}"), "bad"))
+            .collect();
+        let p = ApiError::Invalid(errors).problem();
+        assert_eq!(p.errors.len(), MAX_LISTED_ERRORS);
+        assert!(
+            p.detail.starts_with("5000 fields are invalid"),
+            "{}",
+            p.detail
+        );
     }
 }
