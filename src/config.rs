@@ -13,6 +13,17 @@ use clap::{Args, ValueEnum};
 pub const DEFAULT_QUEUE_SIZE: usize = 64;
 /// Default request body limit: 64 MiB (a 1000 × 1000 grid as JSON text fits).
 pub const DEFAULT_BODY_LIMIT: usize = 64 * 1024 * 1024;
+/// Default number of largest bodies that may be read at once: their bytes in memory
+/// are bounded by this × the body limit (256 MiB with the default limit).
+pub const DEFAULT_MAX_CONCURRENT_BODIES: usize = 4;
+/// Default time for a request's line and headers, from its first byte (and for a
+/// new connection's first request, from the accept).
+pub const DEFAULT_HEADER_TIMEOUT: Duration = Duration::from_secs(10);
+/// Default time for a whole request body, once its headers are read: a 64 MiB body
+/// must come at 1.1 MB/s or faster.
+pub const DEFAULT_BODY_TIMEOUT: Duration = Duration::from_secs(60);
+/// Default time a kept-alive connection may wait for its next request.
+pub const DEFAULT_IDLE_TIMEOUT: Duration = Duration::from_secs(60);
 /// Default limit on grid cells (width × height × layers).
 pub const DEFAULT_MAX_CELLS: u64 = 1 << 28;
 /// Default most columns (width × height) of a map.
@@ -51,6 +62,21 @@ pub struct Config {
     /// Largest request body in bytes.
     #[arg(long, env = "FM2COVER_BODY_LIMIT", default_value_t = DEFAULT_BODY_LIMIT)]
     pub body_limit: usize,
+    /// Bodies of the largest size (`--body-limit`) that may be read at once: the
+    /// bytes of the bodies being read are bounded by this × the body limit, however
+    /// many small ones share it; a body that would go past it is answered 503.
+    #[arg(long, env = "FM2COVER_MAX_CONCURRENT_BODIES", default_value_t = DEFAULT_MAX_CONCURRENT_BODIES, value_parser = clap::builder::TypedValueParser::map(clap::value_parser!(u16).range(1..), usize::from))]
+    pub max_concurrent_bodies: usize,
+    /// Longest wait for a request's line and headers, from its first byte (for a
+    /// connection's first request, from the accept); past it the connection is closed.
+    #[arg(long, env = "FM2COVER_HEADER_TIMEOUT", default_value = "10s", value_parser = parse_timeout)]
+    pub header_timeout: Duration,
+    /// Longest read of one request body; past it the answer is 408.
+    #[arg(long, env = "FM2COVER_BODY_TIMEOUT", default_value = "60s", value_parser = parse_timeout)]
+    pub body_timeout: Duration,
+    /// Longest a kept-alive connection may wait for its next request before it is closed.
+    #[arg(long, env = "FM2COVER_IDLE_TIMEOUT", default_value = "60s", value_parser = parse_timeout)]
+    pub idle_timeout: Duration,
     /// Largest grid in cells (width × height × layers).
     #[arg(long, env = "FM2COVER_MAX_CELLS", default_value_t = DEFAULT_MAX_CELLS)]
     pub max_cells: u64,
@@ -105,6 +131,10 @@ impl Default for Config {
             workers: None,
             queue_size: DEFAULT_QUEUE_SIZE,
             body_limit: DEFAULT_BODY_LIMIT,
+            max_concurrent_bodies: DEFAULT_MAX_CONCURRENT_BODIES,
+            header_timeout: DEFAULT_HEADER_TIMEOUT,
+            body_timeout: DEFAULT_BODY_TIMEOUT,
+            idle_timeout: DEFAULT_IDLE_TIMEOUT,
             max_cells: DEFAULT_MAX_CELLS,
             max_columns: DEFAULT_MAX_COLUMNS,
             max_fm2_cells: DEFAULT_MAX_FM2_CELLS,
@@ -178,6 +208,15 @@ fn host_name() -> Option<String> {
         .find_map(|p| std::fs::read_to_string(p).ok())
         .or_else(|| std::env::var("HOSTNAME").ok())
         .and_then(|name| parse_replica_id(name.trim()).ok())
+}
+
+/// A timeout: a [`parse_duration`] that is not zero (a zero timeout would close
+/// every connection at once).
+pub fn parse_timeout(text: &str) -> Result<Duration, String> {
+    match parse_duration(text)? {
+        d if d.is_zero() => Err(format!("{text:?}: a timeout must be longer than 0")),
+        d => Ok(d),
+    }
 }
 
 /// A duration: whole seconds (`90`) or a number with a unit `ms`, `s`, `m`, `h`.

@@ -35,7 +35,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Serve the HTTP API (the default).
-    Serve(Config),
+    Serve(Box<Config>),
     /// Plan one mission offline, on the same code path as the service.
     Plan {
         /// The request body (JSON); `-` reads standard input.
@@ -102,7 +102,7 @@ fn main() -> ExitCode {
     };
     init_logging(log_format);
     match cli.command {
-        Some(Command::Serve(config)) => serve(config),
+        Some(Command::Serve(config)) => serve(*config),
         None => serve(cli.serve),
         Some(Command::Plan {
             request,

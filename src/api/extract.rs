@@ -1,26 +1,27 @@
 //! Extractors whose rejections are problem documents: the JSON body, path
 //! segments and the `format` of results.
 
-use axum::body::Bytes;
 use axum::extract::{FromRequest, FromRequestParts, Request};
-use axum::http::{header, request::Parts, HeaderMap, StatusCode};
+use axum::http::{header, request::Parts, HeaderMap};
 use serde::de::DeserializeOwned;
 
-use super::error::ApiError;
+use super::error::{ApiError, BodyError};
+use super::limit::ReadBody;
 use super::AppState;
 use crate::request::{check_declared_sizes, from_json, read_request, PlanRequest, ReadError};
 
 /// A JSON body read with [`crate::request::from_json`]: malformed JSON is 400, a
-/// missing or wrong content type 415, a body over the limit 413, a type error,
-/// unknown field or non-finite number 422 with its pointer.
+/// missing or wrong content type or a compressed body 415, a body over the limit
+/// 413, one slower than the body timeout 408, one past the budget of bodies read at
+/// once 503, a type error, unknown field or non-finite number 422 with its pointer.
 pub struct ApiJson<T>(pub T);
 
 impl<T: DeserializeOwned> FromRequest<AppState> for ApiJson<T> {
     type Rejection = ApiError;
 
     async fn from_request(req: Request, state: &AppState) -> Result<Self, ApiError> {
-        let bytes = json_body(req, state).await?;
-        read(&bytes).map(Self)
+        let body = json_body(req, state).await?;
+        read(&body.bytes).map(Self)
     }
 }
 
@@ -33,27 +34,19 @@ impl FromRequest<AppState> for PlanJson {
     type Rejection = ApiError;
 
     async fn from_request(req: Request, state: &AppState) -> Result<Self, ApiError> {
-        let bytes = json_body(req, state).await?;
-        check_declared_sizes(&bytes, &state.limits).map_err(ApiError::Invalid)?;
-        read_request(&bytes).map(Self).map_err(ApiError::from)
+        let body = json_body(req, state).await?;
+        check_declared_sizes(&body.bytes, &state.limits).map_err(ApiError::Invalid)?;
+        read_request(&body.bytes).map(Self).map_err(ApiError::from)
     }
 }
 
-/// The body's bytes, once its content type says JSON and within the limit.
-async fn json_body(req: Request, state: &AppState) -> Result<Bytes, ApiError> {
+/// The body, once its headers say uncompressed JSON, read by the state's
+/// [`super::limit::BodyReader`]; it holds its share of the budget of bodies read
+/// at once until it is dropped.
+async fn json_body(req: Request, state: &AppState) -> Result<ReadBody, ApiError> {
     check_json_content_type(req.headers())?;
-    Bytes::from_request(req, state).await.map_err(|rejection| {
-        if rejection.status() == StatusCode::PAYLOAD_TOO_LARGE {
-            ApiError::PayloadTooLarge {
-                limit: state.body_limit,
-            }
-        } else {
-            ApiError::MalformedJson(format!(
-                "the body could not be read: {}",
-                rejection.body_text()
-            ))
-        }
-    })
+    check_identity_encoding(req.headers())?;
+    state.bodies.read(req.into_body()).await
 }
 
 fn read<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
@@ -85,6 +78,22 @@ fn check_json_content_type(headers: &HeaderMap) -> Result<(), ApiError> {
     }
 }
 
+/// No `Content-Encoding`, or only `identity`: the service decodes no compression
+/// (RFC 9110 §8.4; RFC 7694 has 415 for a coding the server does not take).
+fn check_identity_encoding(headers: &HeaderMap) -> Result<(), ApiError> {
+    for value in headers.get_all(header::CONTENT_ENCODING) {
+        let text = String::from_utf8_lossy(value.as_bytes()).to_ascii_lowercase();
+        if let Some(coding) = text
+            .split(',')
+            .map(str::trim)
+            .find(|c| !c.is_empty() && *c != "identity")
+        {
+            return Err(ApiError::Body(BodyError::Encoding(coding.to_string())));
+        }
+    }
+    Ok(())
+}
+
 /// The `{id}` of a job route: an id that is not a UUID names no job (404).
 pub struct JobId(pub uuid::Uuid);
 
@@ -98,8 +107,18 @@ impl FromRequestParts<AppState> for JobId {
                 .map_err(|_| ApiError::JobNotFound("(unreadable id)".into()))?;
         raw.parse()
             .map(Self)
-            .map_err(|_| ApiError::JobNotFound(raw.chars().take(64).collect()))
+            .map_err(|_| ApiError::JobNotFound(not_an_id(&raw)))
     }
+}
+
+/// What a 404 says of a path segment that is not a UUID: its first 36 characters
+/// (a UUID's length) and `…` if there were more.
+fn not_an_id(raw: &str) -> String {
+    let mut shown: String = raw.chars().take(36).collect();
+    if shown.len() < raw.len() {
+        shown.push('…');
+    }
+    format!("{shown:?} (not a job id, which is a UUID)")
 }
 
 /// Formats a result can be answered in. Adding one (qgc, wpl, kml) is one variant
@@ -248,5 +267,33 @@ mod tests {
         }
         h.insert(header::CONTENT_TYPE, HeaderValue::from_static("text/plain"));
         assert!(check_json_content_type(&h).is_err());
+    }
+
+    #[test]
+    fn only_identity_content_encoding_is_taken() {
+        let mut h = HeaderMap::new();
+        assert_eq!(check_identity_encoding(&h), Ok(()));
+        h.insert(
+            header::CONTENT_ENCODING,
+            HeaderValue::from_static("Identity"),
+        );
+        assert_eq!(check_identity_encoding(&h), Ok(()));
+        for coding in ["gzip", "identity, br", "x-custom"] {
+            h.insert(header::CONTENT_ENCODING, HeaderValue::from_static(coding));
+            let e = check_identity_encoding(&h).unwrap_err();
+            assert_eq!(e.status().as_u16(), 415, "{coding}");
+            assert!(
+                matches!(e, ApiError::Body(BodyError::Encoding(_))),
+                "{coding}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_path_segment_that_is_not_a_job_id_is_shown_cut_short() {
+        let shown = not_an_id(&"x".repeat(10_000));
+        assert!(shown.len() < 100, "{shown}");
+        assert!(shown.contains("not a job id"), "{shown}");
+        assert_eq!(not_an_id("abc"), "\"abc\" (not a job id, which is a UUID)");
     }
 }

@@ -1,5 +1,6 @@
-//! The HTTP service (DESIGN §2, §3): the axum router, its handlers, problem+json
-//! errors, the OpenAPI document, and serving with graceful shutdown.
+//! The HTTP service (DESIGN §2, §3, §5): the axum router, its handlers,
+//! problem+json errors, the OpenAPI document, and serving with header, body and idle
+//! timeouts and graceful shutdown.
 //!
 //! ```no_run
 //! # async fn run() -> anyhow::Result<()> {
@@ -10,6 +11,7 @@
 //! ```
 
 pub mod auth;
+pub mod conn;
 pub mod error;
 pub mod extract;
 pub mod format;
@@ -31,7 +33,7 @@ use std::time::Duration;
 
 use anyhow::Context;
 use axum::extract::DefaultBodyLimit;
-use axum::http::{header, HeaderName, HeaderValue, Method, Request};
+use axum::http::{header, HeaderMap, HeaderName, HeaderValue, Method, Request};
 use axum::response::{IntoResponse, Response};
 use axum::{middleware, Router};
 use tower::ServiceBuilder;
@@ -48,6 +50,7 @@ use crate::config::Config;
 use crate::jobs::{JobSettings, Jobs};
 use crate::request::Limits;
 use error::ApiError;
+use limit::BodyReader;
 
 /// What every handler shares.
 #[derive(Clone)]
@@ -58,12 +61,35 @@ pub struct AppState {
     pub limits: Limits,
     /// The bearer token, when one is required.
     pub token: Option<Arc<str>>,
-    /// The body limit in bytes.
-    pub body_limit: usize,
+    /// Reads request bodies within the body limit, the body timeout and the budget
+    /// of bodies read at once.
+    pub bodies: BodyReader,
     /// Set when shutdown begins (readiness answers 503).
     pub shutting_down: Arc<AtomicBool>,
     /// This replica's id: jobs live in its memory only (see [`REPLICA_HEADER`]).
     pub replica: Arc<str>,
+}
+
+impl AppState {
+    /// The state of a service configured by `config`, planning on `jobs`.
+    pub fn new(config: &Config, jobs: Arc<Jobs>) -> Self {
+        Self {
+            jobs,
+            limits: config.limits(),
+            token: config
+                .token
+                .as_deref()
+                .filter(|t| !t.is_empty())
+                .map(Arc::from),
+            bodies: BodyReader::new(
+                config.body_limit,
+                config.max_concurrent_bodies,
+                config.body_timeout,
+            ),
+            shutting_down: Arc::new(AtomicBool::new(false)),
+            replica: Arc::from(config.replica()),
+        }
+    }
 }
 
 /// The response header that names the replica which answered. A job lives in the
@@ -152,6 +178,7 @@ pub fn app(config: &Config, state: AppState) -> anyhow::Result<Router> {
     let request_id = HeaderName::from_static("x-request-id");
     Ok(router.layer(
         ServiceBuilder::new()
+            .map_request(drop_unusable_request_id)
             .layer(SetRequestIdLayer::new(request_id.clone(), MakeRequestUuid))
             .layer(
                 TraceLayer::new_for_http()
@@ -168,6 +195,32 @@ pub fn app(config: &Config, state: AppState) -> anyhow::Result<Router> {
             .layer(PropagateRequestIdLayer::new(request_id))
             .layer(CatchPanicLayer::custom(panic_response)),
     ))
+}
+
+/// Longest `X-Request-Id` taken from a client.
+pub const MAX_REQUEST_ID_LEN: usize = 128;
+
+/// Remove an `X-Request-Id` that is longer than [`MAX_REQUEST_ID_LEN`] or holds
+/// anything but visible ASCII, so that a fresh one is made instead of echoing it
+/// back (and into every log line).
+fn drop_unusable_request_id<B>(mut req: Request<B>) -> Request<B> {
+    if !request_id_usable(req.headers()) {
+        req.headers_mut().remove("x-request-id");
+    }
+    req
+}
+
+/// No `X-Request-Id`, or exactly one, of 1 to [`MAX_REQUEST_ID_LEN`] visible ASCII characters.
+fn request_id_usable(headers: &HeaderMap) -> bool {
+    let mut ids = headers.get_all("x-request-id").iter();
+    match (ids.next(), ids.next()) {
+        (None, _) => true,
+        (Some(id), None) => {
+            let id = id.as_bytes();
+            (1..=MAX_REQUEST_ID_LEN).contains(&id.len()) && id.iter().all(u8::is_ascii_graphic)
+        }
+        (Some(_), Some(_)) => false,
+    }
 }
 
 fn panic_response(panic: Box<dyn std::any::Any + Send + 'static>) -> Response {
@@ -212,7 +265,12 @@ pub struct Service {
     router: Router,
     state: AppState,
     grace: Duration,
+    timeouts: conn::Timeouts,
 }
+
+/// After the plans are drained, how long their answers at least get to be written
+/// before the connections still open are closed.
+const ANSWER_TIME: Duration = Duration::from_millis(500);
 
 impl Service {
     /// Bind the address and build the application; must run inside a tokio runtime.
@@ -220,18 +278,7 @@ impl Service {
         let jobs =
             Jobs::new(JobSettings::from_config(config)).context("starting the planning pool")?;
         telemetry::prometheus();
-        let state = AppState {
-            jobs,
-            limits: config.limits(),
-            token: config
-                .token
-                .as_deref()
-                .filter(|t| !t.is_empty())
-                .map(Arc::from),
-            body_limit: config.body_limit,
-            shutting_down: Arc::new(AtomicBool::new(false)),
-            replica: Arc::from(config.replica()),
-        };
+        let state = AppState::new(config, jobs);
         let router = app(config, state.clone())?;
         let listener = tokio::net::TcpListener::bind(config.addr)
             .await
@@ -241,6 +288,10 @@ impl Service {
             router,
             state,
             grace: config.shutdown_grace,
+            timeouts: conn::Timeouts {
+                header: config.header_timeout,
+                idle: config.idle_timeout,
+            },
         })
     }
 
@@ -253,7 +304,9 @@ impl Service {
 
     /// Serve until `shutdown` completes; then answer 503 on `/readyz` and refuse new
     /// plans while the queued and running ones finish (at most the grace period,
-    /// then they are cancelled), and stop once open requests are answered.
+    /// then they are cancelled); then stop accepting, let each connection finish
+    /// the request it is answering, and at the end of the grace period close those
+    /// still open.
     pub async fn run(
         self,
         shutdown: impl Future<Output = ()> + Send + 'static,
@@ -263,10 +316,12 @@ impl Service {
             router,
             state,
             grace,
+            timeouts,
         } = self;
         tracing::info!(addr = %listener.local_addr()?, workers = state.jobs.pool().workers(), replica = %state.replica, "serving");
         let drain = async move {
             shutdown.await;
+            let deadline = tokio::time::Instant::now() + grace;
             state.shutting_down.store(true, Ordering::SeqCst);
             tracing::info!(
                 grace_s = grace.as_secs_f64(),
@@ -274,10 +329,41 @@ impl Service {
             );
             let finished = state.jobs.shutdown(grace).await;
             tracing::info!(finished, "plans drained; closing connections");
+            deadline
         };
-        axum::serve(listener, router)
-            .with_graceful_shutdown(drain)
-            .await
+        tokio::pin!(drain);
+        let mut connections = conn::Connections::new(router, timeouts);
+        let deadline = loop {
+            tokio::select! {
+                deadline = &mut drain => break deadline,
+                accepted = listener.accept() => match accepted {
+                    Ok((stream, _)) => {
+                        connections.reap();
+                        connections.serve(stream);
+                    }
+                    Err(e) => accept_failed(&e).await,
+                },
+            }
+        };
+        drop(listener);
+        let deadline = deadline.max(tokio::time::Instant::now() + ANSWER_TIME);
+        let open = connections.open();
+        let forced = connections.shutdown(deadline).await;
+        tracing::info!(open, forced, "connections closed");
+        Ok(())
+    }
+}
+
+/// After a failed accept: a connection reset before it was taken is nothing; out
+/// of file descriptors or memory, wait a little before accepting again.
+async fn accept_failed(e: &std::io::Error) {
+    use std::io::ErrorKind::{ConnectionAborted, ConnectionRefused, ConnectionReset};
+    if !matches!(
+        e.kind(),
+        ConnectionAborted | ConnectionRefused | ConnectionReset
+    ) {
+        tracing::warn!(error = %e, "accepting a connection failed");
+        tokio::time::sleep(Duration::from_millis(50)).await;
     }
 }
 

@@ -3,7 +3,6 @@
 //! job that panics leaves the others intact; the job store stays at its bound.
 
 use std::net::SocketAddr;
-use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -109,14 +108,7 @@ async fn a_job_over_the_time_limit_fails_with_a_clear_error_and_frees_its_worker
 /// no request can express (a planner that panics).
 async fn serve_with_jobs(config: Config) -> (SocketAddr, Arc<Jobs>, reqwest::Client) {
     let jobs = Jobs::new(JobSettings::from_config(&config)).unwrap();
-    let state = AppState {
-        jobs: Arc::clone(&jobs),
-        limits: config.limits(),
-        token: None,
-        body_limit: config.body_limit,
-        shutting_down: Arc::new(AtomicBool::new(false)),
-        replica: Arc::from("saturation-test"),
-    };
+    let state = AppState::new(&config, Arc::clone(&jobs));
     let router = app(&config, state).unwrap();
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap();
