@@ -1,13 +1,16 @@
 //! The bad-input corpus (issue 6): hand-written bad requests, each with the status,
-//! the problem type and the JSON Pointer it must be answered with. Every case goes to
-//! `/v1/plan` and `/v1/zigzag` (answered at once) and to `/v1/jobs` (refused at once,
-//! or accepted and then failed with the same problem in the job's `error`). None may
-//! answer 5xx, panic or hang: each request is bounded by a timeout.
+//! the problem type and the JSON Pointer it must be answered with (and, where the
+//! wording matters, words its detail must hold). Every case goes to `/v1/plan` and
+//! `/v1/zigzag` (answered at once) and to `/v1/jobs` (refused at once, or accepted
+//! and then failed with the same problem in the job's `error`). None may answer 5xx,
+//! panic or hang: each request is bounded by a timeout. No answer may echo the
+//! request at length: every problem document is under a few kilobytes. A second
+//! list holds hostile headers and paths.
 
 use std::time::Duration;
 
 use fm2cover::config::Config;
-use reqwest::header::CONTENT_TYPE;
+use reqwest::header::{CONTENT_ENCODING, CONTENT_TYPE};
 use serde_json::{json, Value};
 
 use crate::api::{spawn_app_with, TestApp};
@@ -20,6 +23,8 @@ enum Body {
     Text(String),
     /// Bytes with their own content type.
     Raw(Vec<u8>, &'static str),
+    /// JSON text sent with a `Content-Encoding`.
+    Encoded(String, &'static str),
 }
 
 /// One bad request and its answer.
@@ -30,7 +35,19 @@ struct Case {
     /// The problem's type, after `urn:fm2cover:problem:`.
     kind: &'static str,
     /// The pointer of `errors[0]`; `None` for problems without field errors.
-    pointer: Option<&'static str>,
+    pointer: Option<String>,
+    /// Words the problem's detail must hold.
+    says: Option<&'static str>,
+}
+
+impl Case {
+    /// The case, whose detail must also hold `words`.
+    fn saying(self, words: &'static str) -> Self {
+        Self {
+            says: Some(words),
+            ..self
+        }
+    }
 }
 
 /// A small valid request: a 20 × 15 × 10 flat grid of 10 m cells (200 × 150 × 100 m),
@@ -61,13 +78,14 @@ fn with_literal(f: impl FnOnce(&mut Value), token: &str) -> Body {
     Body::Text(text.replacen("\"@@\"", token, 1))
 }
 
-fn invalid(name: &'static str, body: Body, pointer: &'static str) -> Case {
+fn invalid(name: &'static str, body: Body, pointer: impl Into<String>) -> Case {
     Case {
         name,
         body,
         status: 422,
         kind: "invalid-request",
-        pointer: Some(pointer),
+        pointer: Some(pointer.into()),
+        says: None,
     }
 }
 
@@ -78,7 +96,20 @@ fn malformed(name: &'static str, body: Body) -> Case {
         status: 400,
         kind: "malformed-json",
         pointer: None,
+        says: None,
     }
+}
+
+/// The base request on an ESRI grid of `text`.
+fn esri(text: &str) -> Body {
+    with(|v| v["map"] = json!({ "esri_ascii": text }))
+}
+
+/// An ESRI header of `ncols` × `nrows` 10 m cells, then `rest`.
+fn esri_grid(ncols: &str, nrows: &str, rest: &str) -> Body {
+    esri(&format!(
+        "ncols {ncols}\nnrows {nrows}\nxllcorner 0\nyllcorner 0\ncellsize 10\n{rest}"
+    ))
 }
 
 fn polygon(points: Value) -> Body {
@@ -253,6 +284,42 @@ fn cases() -> Vec<Case> {
             with(|v| v["map"] = json!({"esri_ascii": "ncols 3\nnrows x\n"})),
             "/map/esri_ascii",
         ),
+        invalid(
+            "ESRI grid declaring 999999 × 999999 cells (once aborted the process)",
+            esri_grid("999999", "999999", "5"),
+            "/map/esri_ascii",
+        )
+        .saying("size limit"),
+        invalid(
+            "ESRI grid of a billion columns",
+            esri_grid("1000000000", "2", "1 2"),
+            "/map/esri_ascii",
+        )
+        .saying("size limit"),
+        invalid(
+            "ESRI grid declaring more values than it holds",
+            esri_grid("400", "400", "1 2 3"),
+            "/map/esri_ascii",
+        )
+        .saying("the body holds 3 values"),
+        invalid(
+            "ESRI grid with a word for its first value",
+            esri_grid("3", "2", "abc 2 3\n4 5 6\n"),
+            "/map/esri_ascii",
+        )
+        .saying("row 0 from the top, column 0) is not a number"),
+        invalid(
+            "ESRI grid with an unknown header key",
+            esri("ncols 3\nnrows 2\ncelsize 10\nxllcorner 0\nyllcorner 0\n1 2 3 4 5 6"),
+            "/map/esri_ascii",
+        )
+        .saying("unknown key \"celsize\""),
+        invalid(
+            "ESRI grid with a header key given twice",
+            esri_grid("3", "2", "ncols 4\n1 2 3 4 5 6"),
+            "/map/esri_ascii",
+        )
+        .saying("ncols is given twice"),
         // Polygons.
         invalid("polygon of 0 points", polygon(json!([])), "/area/polygon"),
         invalid(
@@ -473,6 +540,11 @@ fn cases() -> Vec<Case> {
             "/map/resolution",
         ),
         invalid(
+            "a 5 MB unknown field name (echoed cut short)",
+            with(|v| v[&"k".repeat(5_000_000)] = json!(1)),
+            format!("/{}…", "k".repeat(63)),
+        ),
+        invalid(
             "no area",
             with(|v| {
                 v.as_object_mut().unwrap().remove("area");
@@ -515,6 +587,7 @@ fn cases() -> Vec<Case> {
             status: 413,
             kind: "payload-too-large",
             pointer: None,
+            says: None,
         },
         Case {
             name: "text/plain body",
@@ -522,6 +595,7 @@ fn cases() -> Vec<Case> {
             status: 415,
             kind: "unsupported-media-type",
             pointer: None,
+            says: None,
         },
         Case {
             name: "form body",
@@ -532,6 +606,23 @@ fn cases() -> Vec<Case> {
             status: 415,
             kind: "unsupported-media-type",
             pointer: None,
+            says: None,
+        },
+        Case {
+            name: "gzip body (no coding is decoded)",
+            body: Body::Encoded(base().to_string(), "gzip"),
+            status: 415,
+            kind: "unsupported-encoding",
+            pointer: None,
+            says: Some("Content-Encoding gzip"),
+        },
+        Case {
+            name: "br body",
+            body: Body::Encoded(base().to_string(), "identity, br"),
+            status: 415,
+            kind: "unsupported-encoding",
+            pointer: None,
+            says: Some("Content-Encoding br"),
         },
     ]
 }
@@ -543,34 +634,72 @@ const CORPUS_BODY_LIMIT: usize = 8 * 1024 * 1024;
 const TIMEOUT: Duration = Duration::from_secs(30);
 
 async fn send(app: &TestApp, path: &str, body: &Body) -> reqwest::Response {
-    let (bytes, content_type) = match body {
-        Body::Json(v) => (v.to_string().into_bytes(), "application/json"),
-        Body::Text(t) => (t.clone().into_bytes(), "application/json"),
-        Body::Raw(b, t) => (b.clone(), *t),
+    let (bytes, content_type, encoding) = match body {
+        Body::Json(v) => (v.to_string().into_bytes(), "application/json", None),
+        Body::Text(t) => (t.clone().into_bytes(), "application/json", None),
+        Body::Raw(b, t) => (b.clone(), *t, None),
+        Body::Encoded(t, coding) => (t.clone().into_bytes(), "application/json", Some(*coding)),
     };
-    let request = app
+    let mut request = app
         .client
         .post(app.url(path))
         .header(CONTENT_TYPE, content_type)
-        .body(bytes)
-        .send();
+        .body(bytes);
+    if let Some(coding) = encoding {
+        request = request.header(CONTENT_ENCODING, coding);
+    }
+    let request = request.send();
     tokio::time::timeout(TIMEOUT, request)
         .await
         .unwrap_or_else(|_| panic!("{path} did not answer within {TIMEOUT:?}"))
         .unwrap_or_else(|e| panic!("{path}: {e}"))
 }
 
-/// The problem's (status, type slug, first pointer).
-fn summary(p: &Value) -> (u16, String, Option<String>) {
-    (
-        p["status"].as_u64().unwrap_or(0) as u16,
-        p["type"]
+/// A problem's status, type slug, first pointer and detail.
+#[derive(Debug, Clone, PartialEq)]
+struct Summary {
+    status: u16,
+    kind: String,
+    pointer: Option<String>,
+    detail: String,
+}
+
+impl Summary {
+    /// Whether this answers `case` as it must.
+    fn answers(&self, case: &Case) -> bool {
+        self.status == case.status
+            && self.kind == case.kind
+            && self.pointer == case.pointer
+            && case.says.is_none_or(|words| self.detail.contains(words))
+    }
+}
+
+/// Most bytes of a problem document: names and values are echoed cut short.
+const MAX_PROBLEM_BYTES: usize = 4096;
+
+fn summary(p: &Value) -> Summary {
+    let size = p.to_string().len();
+    assert!(size < MAX_PROBLEM_BYTES, "a problem of {size} bytes");
+    Summary {
+        status: p["status"].as_u64().unwrap_or(0) as u16,
+        kind: p["type"]
             .as_str()
             .unwrap_or("")
             .trim_start_matches("urn:fm2cover:problem:")
             .to_string(),
-        p["errors"][0]["pointer"].as_str().map(str::to_string),
-    )
+        pointer: p["errors"][0]["pointer"].as_str().map(str::to_string),
+        detail: p["detail"].as_str().unwrap_or("").to_string(),
+    }
+}
+
+/// A summary of an answer that is not a problem document.
+fn not_a_problem(status: u16, what: String) -> Summary {
+    Summary {
+        status,
+        kind: what,
+        pointer: None,
+        detail: String::new(),
+    }
 }
 
 /// A body over the limit, sent on a raw connection: the service answers 413 before
@@ -609,7 +738,7 @@ async fn send_oversized(app: &TestApp, path: &str, body: &[u8]) -> (u16, Value) 
 
 /// What a case's answer is, as a problem summary; a job accepted with 202 is
 /// followed until it ends, and its `error` is the answer.
-async fn answer(app: &TestApp, path: &str, case: &Case) -> (u16, String, Option<String>) {
+async fn answer(app: &TestApp, path: &str, case: &Case) -> Summary {
     if let Body::Text(t) = &case.body {
         if t.len() > CORPUS_BODY_LIMIT {
             let (status, p) = send_oversized(app, path, t.as_bytes()).await;
@@ -629,13 +758,13 @@ async fn answer(app: &TestApp, path: &str, case: &Case) -> (u16, String, Option<
             .await
             .unwrap_or_else(|_| panic!("{}: job {id} did not end", case.name));
         if done["status"] != "failed" {
-            return (202, format!("(job {})", done["status"]), None);
+            return not_a_problem(202, format!("(job {})", done["status"]));
         }
         return summary(&done["error"]);
     }
     let content_type = r.headers()[CONTENT_TYPE].to_str().unwrap().to_string();
     if content_type != "application/problem+json" {
-        return (status, format!("(not a problem: {content_type})"), None);
+        return not_a_problem(status, format!("(not a problem: {content_type})"));
     }
     let p: Value = r.json().await.unwrap();
     assert_eq!(p["status"], status, "{}: {p}", case.name);
@@ -668,17 +797,12 @@ async fn every_bad_request_of_the_corpus_is_refused_with_its_status_and_pointer(
     .await;
     let mut wrong = Vec::new();
     for case in cases() {
-        let expected = (
-            case.status,
-            case.kind.to_string(),
-            case.pointer.map(str::to_string),
-        );
         for path in ["/v1/plan", "/v1/zigzag", "/v1/jobs"] {
             let got = answer(&app, path, &case).await;
-            if got != expected {
+            if !got.answers(&case) {
                 wrong.push(format!(
-                    "{} on {path}: {got:?}, expected {expected:?}",
-                    case.name
+                    "{} on {path}: {got:?}, expected ({}, {}, {:?}) saying {:?}",
+                    case.name, case.status, case.kind, case.pointer, case.says
                 ));
             }
         }
@@ -687,5 +811,137 @@ async fn every_bad_request_of_the_corpus_is_refused_with_its_status_and_pointer(
     // The service is still well.
     let r = app.get("/healthz").await;
     assert_eq!(r.status(), 200);
+    app.stop().await.unwrap();
+}
+
+/// A hostile request that is not about its body: its method, path and headers.
+struct Exchange {
+    name: &'static str,
+    method: reqwest::Method,
+    path: String,
+    headers: Vec<(&'static str, Vec<u8>)>,
+    status: u16,
+    /// The problem type; `None` for an answer that is not a problem.
+    kind: Option<&'static str>,
+}
+
+fn get(name: &'static str, path: String, status: u16, kind: Option<&'static str>) -> Exchange {
+    Exchange {
+        name,
+        method: reqwest::Method::GET,
+        path,
+        headers: vec![],
+        status,
+        kind,
+    }
+}
+
+/// `/healthz` with an `X-Request-Id` of `id`.
+fn request_id(name: &'static str, id: Vec<u8>) -> Exchange {
+    Exchange {
+        headers: vec![("x-request-id", id)],
+        ..get(name, "/healthz".into(), 200, None)
+    }
+}
+
+fn exchanges() -> Vec<Exchange> {
+    let long_id = "x".repeat(10_000);
+    let uuid = uuid::Uuid::new_v4();
+    vec![
+        get(
+            "a job id of 10 000 characters",
+            format!("/v1/jobs/{long_id}"),
+            404,
+            Some("job-not-found"),
+        ),
+        get(
+            "the result of a job id of 10 000 characters",
+            format!("/v1/jobs/{long_id}/result"),
+            404,
+            Some("job-not-found"),
+        ),
+        Exchange {
+            method: reqwest::Method::DELETE,
+            ..get(
+                "cancelling a job id of 10 000 characters",
+                format!("/v1/jobs/{long_id}"),
+                404,
+                Some("job-not-found"),
+            )
+        },
+        get(
+            "a job id of bytes that are not UTF-8",
+            "/v1/jobs/%FF%FE".into(),
+            404,
+            Some("job-not-found"),
+        ),
+        get(
+            "a format name of 10 000 characters",
+            format!("/v1/jobs/{uuid}/result?format={long_id}"),
+            400,
+            Some("invalid-parameter"),
+        ),
+        request_id(
+            "an X-Request-Id of 10 000 characters",
+            long_id.clone().into_bytes(),
+        ),
+        request_id("an X-Request-Id of 129 characters", vec![b'a'; 129]),
+        request_id(
+            "an X-Request-Id that is not ASCII",
+            "trace-é".as_bytes().to_vec(),
+        ),
+        request_id("an X-Request-Id with a space", b"trace me".to_vec()),
+        request_id("an X-Request-Id of 128 characters (kept)", vec![b'a'; 128]),
+    ]
+}
+
+/// Whether a client's `X-Request-Id` is echoed: 1 to 128 visible ASCII characters.
+fn usable_id(id: &[u8]) -> bool {
+    (1..=128).contains(&id.len()) && id.iter().all(u8::is_ascii_graphic)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn hostile_paths_and_headers_are_answered_short_and_never_echoed_at_length() {
+    let app = spawn_app_with(Config::default()).await;
+    let mut wrong = Vec::new();
+    for x in exchanges() {
+        let mut request = app.client.request(x.method.clone(), app.url(&x.path));
+        for (name, value) in &x.headers {
+            let value = reqwest::header::HeaderValue::from_bytes(value).unwrap();
+            request = request.header(*name, value);
+        }
+        let r = tokio::time::timeout(TIMEOUT, request.send())
+            .await
+            .unwrap()
+            .unwrap();
+        let status = r.status().as_u16();
+        let id = r.headers()["x-request-id"].as_bytes().to_vec();
+        let sent = x.headers.iter().find(|(n, _)| *n == "x-request-id");
+        let id_ok = match sent {
+            Some((_, s)) if usable_id(s) => id == *s,
+            _ => uuid::Uuid::try_parse_ascii(&id).is_ok(),
+        };
+        let content_type = r.headers()[CONTENT_TYPE].to_str().unwrap().to_string();
+        let text = r.text().await.unwrap();
+        let kind = (content_type == "application/problem+json").then(|| {
+            let p: Value = serde_json::from_str(&text).unwrap();
+            summary(&p).kind
+        });
+        if status != x.status
+            || kind.as_deref() != x.kind
+            || !id_ok
+            || text.len() >= MAX_PROBLEM_BYTES
+        {
+            wrong.push(format!(
+                "{}: {status} {kind:?}, id {:?}, {} bytes; expected {} {:?}",
+                x.name,
+                String::from_utf8_lossy(&id),
+                text.len(),
+                x.status,
+                x.kind
+            ));
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
     app.stop().await.unwrap();
 }

@@ -8,6 +8,7 @@ mod de_sweep;
 mod dockerfile;
 mod exports;
 mod fuzz;
+mod hostile;
 mod planner;
 mod readme;
 mod replan;

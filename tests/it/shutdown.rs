@@ -1,6 +1,8 @@
 //! SIGTERM to the real binary mid-job (issue 6): readiness turns 503 at once, new
 //! plans are refused, the running job finishes within the grace period (or is
-//! cancelled when the grace period is shorter), and the process exits 0.
+//! cancelled when the grace period is shorter), and the process exits 0; a
+//! connection that never finishes its request does not keep it alive past the
+//! grace period. [`serve`] starts the binary for other subprocess tests too.
 
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
@@ -14,11 +16,12 @@ use serde_json::Value;
 use crate::api::{example, slow_example};
 
 /// `fm2cover serve` on a free loopback port, its standard error collected.
-struct Server {
-    child: Child,
-    base: String,
+pub(crate) struct Server {
+    pub(crate) child: Child,
+    pub(crate) addr: std::net::SocketAddr,
+    pub(crate) base: String,
     log: Arc<Mutex<String>>,
-    client: reqwest::Client,
+    pub(crate) client: reqwest::Client,
 }
 
 impl Drop for Server {
@@ -39,10 +42,16 @@ fn free_port() -> u16 {
 }
 
 async fn start(grace: &str) -> Server {
+    serve(&["--shutdown-grace", grace]).await
+}
+
+/// `fm2cover serve --workers 1` with `args`, once it answers `/healthz`.
+pub(crate) async fn serve(args: &[&str]) -> Server {
     let port = free_port();
     let mut child = Command::new(env!("CARGO_BIN_EXE_fm2cover"))
         .args(["serve", "--addr", &format!("127.0.0.1:{port}")])
-        .args(["--workers", "1", "--shutdown-grace", grace])
+        .args(["--workers", "1"])
+        .args(args)
         .env("RUST_LOG", "info")
         .stdin(Stdio::null())
         .stdout(Stdio::null())
@@ -61,6 +70,7 @@ async fn start(grace: &str) -> Server {
     });
     let server = Server {
         child,
+        addr: std::net::SocketAddr::from(([127, 0, 0, 1], port)),
         base: format!("http://127.0.0.1:{port}"),
         log,
         client: reqwest::Client::new(),
@@ -74,11 +84,15 @@ async fn start(grace: &str) -> Server {
 }
 
 impl Server {
-    async fn get(&self, path: &str) -> reqwest::Result<reqwest::Response> {
+    pub(crate) async fn get(&self, path: &str) -> reqwest::Result<reqwest::Response> {
         self.client.get(format!("{}{path}", self.base)).send().await
     }
 
-    async fn post(&self, path: &str, body: &Value) -> reqwest::Result<reqwest::Response> {
+    pub(crate) async fn post(
+        &self,
+        path: &str,
+        body: &Value,
+    ) -> reqwest::Result<reqwest::Response> {
         self.client
             .post(format!("{}{path}", self.base))
             .header(CONTENT_TYPE, "application/json")
@@ -115,7 +129,7 @@ impl Server {
         }
     }
 
-    fn sigterm(&self) {
+    pub(crate) fn sigterm(&self) {
         let status = Command::new("kill")
             .args(["-TERM", &self.child.id().to_string()])
             .status()
@@ -124,7 +138,7 @@ impl Server {
     }
 
     /// Wait (at most `limit`) for the process to exit; its exit status.
-    async fn exit(&mut self, limit: Duration) -> std::process::ExitStatus {
+    pub(crate) async fn exit(&mut self, limit: Duration) -> std::process::ExitStatus {
         let t = Instant::now();
         loop {
             if let Some(status) = self.child.try_wait().unwrap() {
@@ -135,7 +149,7 @@ impl Server {
         }
     }
 
-    fn log(&self) -> String {
+    pub(crate) fn log(&self) -> String {
         self.log.lock().unwrap().clone()
     }
 
@@ -207,4 +221,30 @@ async fn sigterm_with_a_grace_period_shorter_than_the_job_cancels_it_and_exits_0
     let outcome = server.outcome(&id).unwrap_or_else(|| server.log());
     assert!(outcome.contains("cancelled"), "{outcome}");
     assert!(server.log().contains("finished=false"), "{}", server.log());
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sigterm_with_a_half_sent_request_exits_0_within_the_grace_period() {
+    use std::io::Write;
+    // A header timeout far past the grace period: only the end of the grace
+    // period may close the connection.
+    let mut server = serve(&["--shutdown-grace", "1s", "--header-timeout", "60s"]).await;
+    let mut half = std::net::TcpStream::connect(server.addr).unwrap();
+    half.write_all(b"GET /healthz HTTP/1.1\r\nHost: fm2cover\r\n")
+        .unwrap();
+    // And one that sent a whole head but only part of its body.
+    let mut body = std::net::TcpStream::connect(server.addr).unwrap();
+    body.write_all(
+        b"POST /v1/plan HTTP/1.1\r\nHost: fm2cover\r\nContent-Type: application/json\r\nContent-Length: 100\r\n\r\n{",
+    )
+    .unwrap();
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    let t = Instant::now();
+    server.sigterm();
+    let exit = server.exit(Duration::from_secs(10)).await;
+    let took = t.elapsed();
+    assert!(exit.success(), "{exit:?}\n{}", server.log());
+    assert!(took < Duration::from_secs(2), "{took:?}\n{}", server.log());
+    assert!(took >= Duration::from_millis(900), "{took:?}");
+    assert!(server.log().contains("forced=2"), "{}", server.log());
 }
