@@ -5,7 +5,7 @@ use std::borrow::Cow;
 
 use crate::terrain::parse_esri_ascii;
 
-use super::super::limits::{cell_size_ok, height_ok, CELL_SIZE_RANGE, MAX_HEIGHT_M};
+use super::super::limits::{cell_size_ok, height_ok, Limits, CELL_SIZE_RANGE, MAX_HEIGHT_M};
 use super::super::wire::MapSpec;
 use super::super::FieldError;
 use super::{Grid, Ground};
@@ -18,6 +18,7 @@ const LAYERS_ABOVE_GROUND: u64 = 8;
 pub(super) fn grid(
     spec: &MapSpec,
     text: &str,
+    limits: &Limits,
     errors: &mut Vec<FieldError>,
 ) -> Option<Grid<'static>> {
     for (name, given) in [("width", spec.width), ("height", spec.height)] {
@@ -28,7 +29,9 @@ pub(super) fn grid(
             ));
         }
     }
-    let file = parse_esri_ascii(text)
+    // The file's ncols × nrows are the map's columns: refused from the header.
+    let max_columns = usize::try_from(limits.max_columns).unwrap_or(usize::MAX);
+    let file = parse_esri_ascii(text, max_columns)
         .map_err(|e| errors.push(FieldError::new("/map/esri_ascii", e.to_string())))
         .ok()?;
     if spec.cell_size_m.is_none() && !cell_size_ok(file.cellsize) {

@@ -95,7 +95,7 @@ pub(super) fn parse_map(
     let grid = source.and_then(|source| match source {
         Source::Elevation(heights) => elevation::grid(spec, heights, errors),
         Source::Synthetic(terrain) => synthetic::grid(spec, terrain, errors),
-        Source::EsriAscii(text) => esri::grid(spec, text, errors),
+        Source::EsriAscii(text) => esri::grid(spec, text, limits, errors),
     });
     let fits = grid
         .as_ref()
