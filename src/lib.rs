@@ -13,6 +13,7 @@ pub mod examples;
 pub mod export;
 pub mod fm2;
 pub mod fmm;
+pub mod geometry;
 pub mod jobs;
 pub mod optimize;
 pub mod plan;

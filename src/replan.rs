@@ -19,6 +19,7 @@ use utoipa::ToSchema;
 use crate::control::{Control, Stage};
 use crate::coverage;
 use crate::fm2::{self, Fm2Error, Window};
+use crate::geometry::{dist3, distance_to_polyline, distance_to_segment, length3};
 use crate::plan::{self, CostAngle, DeReport, PlanError, PlanResult, Timings};
 use crate::request::{
     AreaPolygon, AreaSpec, FieldError, InvalidRequest, Limits, MapSpec, ParamsSpec, PlanRequest,
@@ -595,8 +596,7 @@ fn replan_with(
 
     let t = Instant::now();
     let shared = old_full.len().saturating_sub(tail_start);
-    let length = |pts: &[[f64; 3]]| -> f64 { pts.windows(2).map(|w| dist3(w[0], w[1])).sum() };
-    let (path_length_m, old_length) = (length(&path), length(old_rest));
+    let (path_length_m, old_length) = (length3(&path), length3(old_rest));
     // The spliced tail is the old path itself: only the local part can differ, and
     // only from the old path's stretch up to the rejoin point.
     let local_len = path.len() - shared;
@@ -715,8 +715,7 @@ fn near_polyline(p: [f64; 3], line: &[[f64; 3]], within: f64, hint: &mut usize) 
     }
     let segments = line.len() - 1;
     let start = (*hint).min(segments - 1);
-    let near =
-        |n: usize| crate::export::waypoints::distance_to_segment(p, line[n], line[n + 1]) <= within;
+    let near = |n: usize| distance_to_segment(p, line[n], line[n + 1]) <= within;
     for step in 0..segments {
         let behind = start.checked_sub(step).filter(|_| step > 0);
         for n in [Some(start + step), behind]
@@ -790,19 +789,6 @@ fn inflate(ring: &[[f64; 2]], by: f64) -> Vec<Vec<[f64; 2]>> {
     } else {
         grown
     }
-}
-
-fn dist3(a: [f64; 3], b: [f64; 3]) -> f64 {
-    ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt()
-}
-
-fn distance_to_polyline(p: [f64; 3], line: &[[f64; 3]]) -> f64 {
-    if line.len() == 1 {
-        return dist3(p, line[0]);
-    }
-    line.windows(2)
-        .map(|w| crate::export::waypoints::distance_to_segment(p, w[0], w[1]))
-        .fold(f64::INFINITY, f64::min)
 }
 
 /// The old path's point nearest to the UAV among those not behind it along the zigzag.

@@ -9,6 +9,7 @@ use proptest::prelude::*;
 
 use super::zigzag::{axes, dot};
 use super::*;
+use crate::geometry::{dist2, length2};
 
 fn rect(w: f64, h: f64) -> Vec<[f64; 2]> {
     vec![[0.0, 0.0], [w, 0.0], [w, h], [0.0, h]]
@@ -28,12 +29,6 @@ fn assert_point(p: [f64; 2], q: [f64; 2], tol: f64) {
         (p[0] - q[0]).abs() <= tol && (p[1] - q[1]).abs() <= tol,
         "{p:?} != {q:?}"
     );
-}
-
-fn polyline_length(p: &[[f64; 2]]) -> f64 {
-    p.windows(2)
-        .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
-        .sum()
 }
 
 #[test]
@@ -282,7 +277,7 @@ fn arcs_are_outward_semicircles_between_band_ends() {
         assert_eq!(pts.last(), Some(&a.to));
         assert!(pts.len() > (PI * 40.0 / 5.0).ceil() as usize);
         for w in pts.windows(2) {
-            assert!(polyline_length(w) <= 5.0 + 1e-9);
+            assert!(length2(w) <= 5.0 + 1e-9);
         }
         for p in &pts {
             let r = (p[0] - a.centre[0]).hypot(p[1] - a.centre[1]);
@@ -300,7 +295,7 @@ fn arcs_are_outward_semicircles_between_band_ends() {
     let per_arc = arcs[0].points(5.0).len() - 2;
     assert_eq!(pl.len(), 2 * z.bands.len() + arcs.len() * per_arc);
     // Chords are shorter than the arcs, by less than 0.1 % at this step.
-    let len = polyline_length(&pl);
+    let len = length2(&pl);
     assert!(len <= z.cost_m + 1e-9 && len >= z.cost_m * 0.999);
 }
 
@@ -340,9 +335,9 @@ fn u_shape_bands_fly_across_the_notch() {
     assert_relative_eq!(z.cost_m, uniform(4, 300.0, 50.0), max_relative = 1e-12);
     assert_relative_eq!(notch_length(&u, &z), 200.0, max_relative = 1e-12);
     let pl = z.polyline(2.0);
-    let arcs_flown = polyline_length(&pl) - z.band_length_m;
+    let arcs_flown = length2(&pl) - z.band_length_m;
     let (outside, total) = outside_length(&u, &pl);
-    assert_relative_eq!(total, polyline_length(&pl), max_relative = 1e-12);
+    assert_relative_eq!(total, length2(&pl), max_relative = 1e-12);
     assert_relative_eq!(outside, 200.0 + arcs_flown, max_relative = 1e-6);
 }
 
@@ -664,9 +659,7 @@ fn suffix_footprints_give_the_coverage_of_a_new_head_on_an_old_tail() {
     let line = zigzag(&poly, 20.0, 60.0).polyline(2.0);
     let mut old = vec![line[0]];
     for w in line.windows(2) {
-        let steps = ((w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]) / 2.0)
-            .ceil()
-            .max(1.0);
+        let steps = (dist2(w[0], w[1]) / 2.0).ceil().max(1.0);
         for k in 1..=steps as usize {
             let t = k as f64 / steps;
             old.push([
@@ -767,7 +760,7 @@ fn timing_report() {
     let mut pl = Vec::new();
     let raw = z.polyline(5.0);
     for w in raw.windows(2) {
-        let len = polyline_length(w);
+        let len = length2(w);
         let k = (len / 5.0).ceil().max(1.0) as usize;
         for j in 0..k {
             let f = j as f64 / k as f64;

@@ -45,7 +45,7 @@ pub struct Band {
 impl Band {
     /// Length of the band in metres.
     pub fn length(&self) -> f64 {
-        dist(self.start, self.end)
+        crate::geometry::dist2(self.start, self.end)
     }
 }
 
@@ -491,8 +491,4 @@ fn arc_segments(length: f64, max_step: f64) -> usize {
 
 pub(crate) fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
     a[0] * b[0] + a[1] * b[1]
-}
-
-fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - b[0]).hypot(a[1] - b[1])
 }

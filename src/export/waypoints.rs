@@ -11,6 +11,7 @@
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
+use crate::geometry::{dist3, distance_to_segment};
 use crate::terrain::Map;
 
 /// The default tolerance as a fraction of the cell size: a quarter cell (2.5 m on the
@@ -261,7 +262,7 @@ fn first_failure(
     if let Some(t) = first_blocked(map, a, b) {
         return Some(nearest(at(t)));
     }
-    let samples = (distance(a, b) / step).ceil().max(1.0) as usize;
+    let samples = (dist3(a, b) / step).ceil().max(1.0) as usize;
     (0..=samples).find_map(|s| {
         let p = at(s as f64 / samples as f64);
         let k = nearest(p);
@@ -318,23 +319,6 @@ pub fn first_blocked(map: &Map, a: [f64; 3], b: [f64; 3]) -> Option<f64> {
         t_max[k] += t_delta[k];
     }
     None
-}
-
-fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
-    ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt()
-}
-
-/// 3D distance from `p` to the segment a–b.
-pub fn distance_to_segment(p: [f64; 3], a: [f64; 3], b: [f64; 3]) -> f64 {
-    let d = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
-    let len2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-    let t = if len2 > 0.0 {
-        (((p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1] + (p[2] - a[2]) * d[2]) / len2)
-            .clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    distance(p, [a[0] + t * d[0], a[1] + t * d[1], a[2] + t * d[2]])
 }
 
 #[cfg(test)]
@@ -501,7 +485,7 @@ mod tests {
         let w = simplify_path(&map, &path, 10.0, tol);
         assert!(w.points.len() > 2, "{:?}", w.points);
         for s in w.points.windows(2) {
-            let steps = (distance(s[0], s[1]) / 0.5).ceil() as usize;
+            let steps = (dist3(s[0], s[1]) / 0.5).ceil() as usize;
             for k in 0..=steps {
                 let p = along(s, k as f64 / steps as f64);
                 assert!(map.is_free_point(p), "{p:?} on {s:?} is blocked");

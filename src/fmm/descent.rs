@@ -7,6 +7,7 @@
 //! walls leave it oscillating at steps (both seen in a prototype).
 
 use super::Shape;
+use crate::geometry::dist3;
 
 /// How the descent steps and when it stops.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -140,7 +141,7 @@ pub fn descend(
     let mut p = start;
     let mut path = vec![start];
     for _ in 0..max_steps {
-        if dist(p, goal) <= goal_tolerance {
+        if dist3(p, goal) <= goal_tolerance {
             path.push(goal);
             return Ok(path);
         }
@@ -177,17 +178,12 @@ pub fn descend(
                 }
                 return Err(DescentError::LocalMinimum {
                     at: p,
-                    distance: dist(p, goal),
+                    distance: dist3(p, goal),
                 });
             }
         }
     }
     Err(DescentError::MaxSteps(max_steps))
-}
-
-/// Euclidean distance in cells.
-fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
 /// Read access to a time field with the interpolation rules of the descent.
@@ -350,7 +346,7 @@ impl Field<'_> {
     /// Append the move p → q: in `step`-long pieces if each lies in free space and
     /// lowers T, otherwise q alone.
     fn push_segment(&self, path: &mut Vec<[f64; 3]>, p: [f64; 3], tp: f64, q: [f64; 3], step: f64) {
-        let pieces = (dist(p, q) / step).ceil().max(1.0) as usize;
+        let pieces = (dist3(p, q) / step).ceil().max(1.0) as usize;
         let before = path.len();
         let mut last = tp;
         for s in 1..pieces {
@@ -383,19 +379,11 @@ impl Field<'_> {
 mod tests {
     use super::*;
     use crate::fmm::{arrival_times, point_source};
+    use crate::geometry::{distance_to_segment, length3};
 
     /// Times from a point `goal` (cell units) over `speed` with unit cells.
     fn times_from(shape: Shape, speed: &[f64], goal: [f64; 3]) -> Vec<f64> {
         arrival_times(shape, 1.0, speed, &point_source(shape, 1.0, speed, goal))
-    }
-
-    /// Distance from `p` to the segment a–b.
-    fn to_segment(p: [f64; 3], a: [f64; 3], b: [f64; 3]) -> f64 {
-        let ab = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
-        let ap = [p[0] - a[0], p[1] - a[1], p[2] - a[2]];
-        let len2 = ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2];
-        let s = ((ap[0] * ab[0] + ap[1] * ab[1] + ap[2] * ab[2]) / len2).clamp(0.0, 1.0);
-        dist(p, [a[0] + s * ab[0], a[1] + s * ab[1], a[2] + s * ab[2]])
     }
 
     /// The invariants every successful descent keeps: starts at start, ends at goal,
@@ -414,10 +402,6 @@ mod tests {
         }
     }
 
-    fn path_length(path: &[[f64; 3]]) -> f64 {
-        path.windows(2).map(|w| dist(w[0], w[1])).sum()
-    }
-
     #[test]
     fn free_grids_descend_straight_to_the_goal() {
         let settings = DescentSettings::default();
@@ -434,17 +418,17 @@ mod tests {
             // Measured: at most 0.20 cells off the straight segment on these cases.
             let off = path
                 .iter()
-                .map(|&p| to_segment(p, start, goal))
+                .map(|&p| distance_to_segment(p, start, goal))
                 .fold(0.0, f64::max);
             assert!(off <= 1.0, "path strays {off} cells from the segment");
             // Steps are `step` long; only the appended goal may be up to the tolerance away.
             let n = path.len();
             for w in path[..n - 1].windows(2) {
-                assert!(dist(w[0], w[1]) <= settings.step + 1e-9);
+                assert!(dist3(w[0], w[1]) <= settings.step + 1e-9);
             }
-            assert!(dist(path[n - 2], path[n - 1]) <= settings.goal_tolerance + 1e-9);
-            let straight = dist(start, goal);
-            let len = path_length(&path);
+            assert!(dist3(path[n - 2], path[n - 1]) <= settings.goal_tolerance + 1e-9);
+            let straight = dist3(start, goal);
+            let len = length3(&path);
             assert!(
                 len <= straight * 1.02 + 1.0,
                 "path {len} vs straight {straight}"
@@ -473,7 +457,7 @@ mod tests {
         check_path(shape, &times, &path, start, goal);
         let d = |a: [f64; 2], b: [f64; 2]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
         let geodesic = d([50.5, 20.5], [31.0, 40.0]) + 1.0 + d([30.0, 40.0], [10.5, 20.5]);
-        let len = path_length(&path);
+        let len = length3(&path);
         // Measured: length within 1 % of the geodesic (a path hugging the corner).
         assert!(
             (len - geodesic).abs() / geodesic <= 0.03,
@@ -500,7 +484,7 @@ mod tests {
         // The slab unrolls: the x–z detour over its top edge, with y in quadrature.
         let xz = d([25.5, 5.5], [16.0, 20.0]) + 1.0 + d([15.0, 20.0], [5.5, 8.5]);
         let geodesic = (xz * xz + 20.0f64.powi(2)).sqrt();
-        let len = path_length(&path);
+        let len = length3(&path);
         // Measured: 1.7 % longer than the geodesic.
         assert!(
             (len - geodesic).abs() / geodesic <= 0.03,
@@ -573,7 +557,7 @@ mod tests {
         );
         match got {
             Err(DescentError::LocalMinimum { at, distance }) => {
-                assert!(dist(at, [34.5, 10.5, 0.5]) <= 1.0, "stopped at {at:?}");
+                assert!(dist3(at, [34.5, 10.5, 0.5]) <= 1.0, "stopped at {at:?}");
                 assert!(distance > 25.0);
             }
             other => panic!("expected a local minimum, got {other:?}"),

@@ -10,11 +10,10 @@ use fm2cover::examples;
 use fm2cover::export::kml::kml;
 use fm2cover::export::mission::{AltitudeFrame, Firmware, MissionOptions};
 use fm2cover::export::qgc::qgc_plan;
-use fm2cover::export::waypoints::{
-    default_tolerance, distance_to_segment, simplify_path, Waypoints,
-};
+use fm2cover::export::waypoints::{default_tolerance, simplify_path, Waypoints};
 use fm2cover::export::wpl::wpl;
 use fm2cover::export::{plan_geojson, ExportError};
+use fm2cover::geometry::distance_to_segment;
 use fm2cover::plan::{plan, PlanResult};
 use fm2cover::request::Limits;
 use fm2cover::terrain::{GeoOrigin, Map};

@@ -3,7 +3,8 @@
 use std::sync::OnceLock;
 
 use fm2cover::control::Control;
-use fm2cover::export::waypoints::{distance_to_segment, first_blocked, simplify_path};
+use fm2cover::export::waypoints::{first_blocked, simplify_path};
+use fm2cover::geometry::{dist3, distance_to_segment};
 use fm2cover::plan::{plan, PlanError, PlanResult};
 use fm2cover::replan::{replan, replan_held, HeldPlan, NewObstacle, PositionSpec, ReplanRequest};
 use fm2cover::request::Limits;
@@ -64,10 +65,6 @@ fn to_box(p: [f64; 3], lo: [f64; 3], hi: [f64; 3]) -> f64 {
         .sqrt()
 }
 
-fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
-    (0..3).map(|d| (a[d] - b[d]).powi(2)).sum::<f64>().sqrt()
-}
-
 #[test]
 fn an_obstacle_on_the_path_is_avoided_with_a_cell_of_clearance_and_the_old_path_rejoined() {
     let old = planned();
@@ -113,7 +110,7 @@ fn an_obstacle_on_the_path_is_avoided_with_a_cell_of_clearance_and_the_old_path_
     let index_of = |q: [f64; 3]| {
         old.path
             .iter()
-            .map(|p| dist(*p, q))
+            .map(|p| dist3(*p, q))
             .enumerate()
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .unwrap()
@@ -154,7 +151,7 @@ fn without_the_held_plan_the_old_path_is_recomputed_with_the_same_outcome() {
     let fresh = replan(&req, &Limits::default(), &Control::new(), None).unwrap();
     assert!(!fresh.changes.reused_plan);
     let end = |r: &fm2cover::replan::ReplanResult| *r.plan.path.last().unwrap();
-    assert!(dist(end(&held), end(&fresh)) < 1e-9);
+    assert!(dist3(end(&held), end(&fresh)) < 1e-9);
     assert!(
         (held.plan.path_length_m - fresh.plan.path_length_m).abs() < 0.05 * held.plan.path_length_m
     );
@@ -177,7 +174,7 @@ fn an_obstacle_off_the_path_leaves_the_path_unchanged_within_a_cell() {
         let d = old
             .path
             .iter()
-            .map(|q| dist(*p, *q))
+            .map(|q| dist3(*p, *q))
             .fold(f64::INFINITY, f64::min);
         assert!(d <= 10.0, "{p:?} is {d:.2} m from the old path");
     }
