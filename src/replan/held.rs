@@ -1,0 +1,149 @@
+//! The plan a replan starts from: what a held job keeps for its replans, and the
+//! check that a request replans that plan and not another.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use super::along::Along;
+use super::request::ReplanRequest;
+use super::{ms, ARC_STEP_M};
+use crate::coverage;
+use crate::plan::PlanResult;
+use crate::request::{FieldError, PlanRequest, Problem};
+
+/// A finished plan kept for replanning: besides its result, what a replan of it
+/// reuses instead of recomputing (the parsed map, the zigzag, where the old path
+/// runs along it, and the footprints of the old path's suffixes). Built once when a
+/// job ends, before it shows as succeeded.
+#[derive(Debug)]
+pub struct HeldPlan {
+    pub(super) request: PlanRequest,
+    pub(super) problem: Problem,
+    pub(super) result: Arc<PlanResult>,
+    pub(super) zigzag: coverage::Zigzag,
+    /// The zigzag's flown polyline.
+    pub(super) line: Vec<[f64; 2]>,
+    /// Arc length along `line` of each point of the result's path.
+    pub(super) params: Vec<f64>,
+    pub(super) footprints: coverage::SuffixFootprints,
+    build_ms: f64,
+}
+
+impl HeldPlan {
+    /// Keep `result`, planned from `request` (already parsed into `problem`).
+    pub fn new(request: PlanRequest, problem: Problem, result: Arc<PlanResult>) -> Self {
+        let t = Instant::now();
+        let p = &problem.params;
+        let zigzag = coverage::zigzag(problem.area.vertices(), result.alpha_deg, p.band_spacing_m);
+        let line = zigzag.polyline(ARC_STEP_M);
+        let params = Along::new(&line).project_path(&result.path);
+        let xy: Vec<[f64; 2]> = result.path.iter().map(|q| [q[0], q[1]]).collect();
+        let footprints =
+            coverage::SuffixFootprints::new(problem.area.vertices(), &xy, p.band_spacing_m / 2.0);
+        Self {
+            request,
+            problem,
+            result,
+            zigzag,
+            line,
+            params,
+            footprints,
+            build_ms: ms(t),
+        }
+    }
+
+    /// Time it took to build what a replan reuses (ms).
+    pub fn build_ms(&self) -> f64 {
+        self.build_ms
+    }
+
+    /// Memory held beyond the result (bytes, estimated): the map's columns (~24 bytes
+    /// each, as in the limits), the request's own grid, the zigzag, the arc lengths
+    /// and the footprints.
+    pub fn bytes(&self) -> usize {
+        let map = &self.problem.map;
+        let columns = map.width() * map.height();
+        let spec = &self.request.map;
+        let request_grid = spec.elevation_m.as_ref().map_or(0, |e| 8 * e.len())
+            + spec.esri_ascii.as_ref().map_or(0, String::len);
+        24 * columns
+            + request_grid
+            + 16 * self.line.len()
+            + 8 * self.params.len()
+            + 16 * self.footprints.vertices()
+            + 1024
+    }
+}
+
+/// The old plan a replan starts from.
+#[derive(Debug, Clone, Copy)]
+pub(super) enum Held<'a> {
+    /// Nothing held: the old path is an FM² of the rest of the zigzag on the old map.
+    Nothing,
+    /// Only a plan's result (the command line's `--plan`): its path is reused.
+    Result(&'a PlanResult),
+    /// A held job: its path and everything in [`HeldPlan`] are reused.
+    Plan(&'a HeldPlan),
+}
+
+impl<'a> Held<'a> {
+    /// The held plan's result, if any.
+    pub fn result(self) -> Option<&'a PlanResult> {
+        match self {
+            Held::Nothing => None,
+            Held::Result(r) => Some(r),
+            Held::Plan(h) => Some(&h.result),
+        }
+    }
+}
+
+/// How far the request's α may be from the held plan's (degrees): a decimal
+/// rendering of it, not another angle.
+const ALPHA_MATCH_DEG: f64 = 1e-9;
+
+/// The request's map, area and parameters against the held job's, and its α
+/// against the held plan's (when α is a number at all: `alpha_ok`), pushing an error
+/// for each that differs: a replan of another plan would splice two paths that do not
+/// meet. A held plan without a path is an error too.
+pub(super) fn check_held(
+    req: &ReplanRequest,
+    held: Held<'_>,
+    alpha_ok: bool,
+    errors: &mut Vec<FieldError>,
+) {
+    let Some(result) = held.result() else {
+        return;
+    };
+    if let Held::Plan(h) = held {
+        let r = &h.request;
+        for (pointer, same) in [
+            ("/map", r.map == req.map),
+            ("/area", r.area == req.area),
+            ("/params", r.params == req.params),
+        ] {
+            if !same {
+                errors.push(FieldError::new(
+                    pointer,
+                    "differs from the held plan's (plan_id): send the request the plan was made from",
+                ));
+            }
+        }
+    }
+    if alpha_ok && (result.alpha_deg - req.alpha_deg).abs() > ALPHA_MATCH_DEG {
+        errors.push(FieldError::new(
+            "/alpha_deg",
+            format!(
+                "{}° is not the held plan's α ({}°)",
+                req.alpha_deg, result.alpha_deg
+            ),
+        ));
+    }
+    if result.path.is_empty() {
+        errors.push(no_held_path());
+    }
+}
+
+/// The error for a held plan that has no path to replan.
+pub(super) fn no_held_path() -> FieldError {
+    FieldError::new("/plan_id", "the held plan has no path")
+}

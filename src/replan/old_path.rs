@@ -1,0 +1,103 @@
+//! The old path from the UAV on: the held plan's, or FM² along the rest of the zigzag
+//! on the map without the new obstacles.
+
+use std::borrow::Cow;
+
+use super::held::{no_held_path, Held};
+use super::infeasible::from_position;
+use super::request::Input;
+use crate::control::Control;
+use crate::fm2::{self, Fm2Error, Fm2Settings};
+use crate::geometry::dist3;
+use crate::plan::PlanError;
+use crate::request::InvalidRequest;
+
+/// The old path and where the UAV is on it.
+#[derive(Debug)]
+pub(super) struct OldPath<'h> {
+    /// The whole old path, start to goal.
+    pub full: Cow<'h, [[f64; 3]]>,
+    /// Arc length along the zigzag of each of its points.
+    params: Cow<'h, [f64]>,
+    /// Index of its point nearest to the UAV, of those not behind it along the
+    /// zigzag: the rest of the old path begins there.
+    pub from: usize,
+}
+
+impl OldPath<'_> {
+    /// The old path from the UAV's nearest point on.
+    pub fn rest(&self) -> &[[f64; 3]] {
+        &self.full[self.from..]
+    }
+
+    /// Arc lengths along the zigzag of the points of [`OldPath::rest`].
+    pub fn rest_params(&self) -> &[f64] {
+        &self.params[self.from..]
+    }
+}
+
+/// Find the old path: the held plan's (with its arc lengths, kept by a held job), or
+/// FM² from the UAV along the rest of the zigzag on the old map.
+pub(super) fn find<'h>(
+    input: &Input<'_>,
+    held: Held<'h>,
+    settings: &Fm2Settings,
+    control: &Control,
+) -> Result<OldPath<'h>, PlanError> {
+    let (full, params): (Cow<'h, [[f64; 3]]>, Cow<'h, [f64]>) = match held {
+        Held::Plan(h) => (Cow::Borrowed(&h.result.path), Cow::Borrowed(&h.params)),
+        Held::Result(r) => {
+            let params = input.along.project_path(&r.path);
+            (Cow::Borrowed(&r.path), Cow::Owned(params))
+        }
+        Held::Nothing => {
+            let path = fm2_on_old_map(input, settings, control)?;
+            let params = input.along.project_path(&path);
+            (Cow::Owned(path), Cow::Owned(params))
+        }
+    };
+    if full.is_empty() || full.len() != params.len() {
+        return Err(InvalidRequest(vec![no_held_path()]).into());
+    }
+    let from = nearest_index(&full, input.position, &params, input.progress);
+    Ok(OldPath { full, params, from })
+}
+
+/// FM² from the UAV to the goal along the rest of the zigzag, on the plan's map.
+fn fm2_on_old_map(
+    input: &Input<'_>,
+    settings: &Fm2Settings,
+    control: &Control,
+) -> Result<Vec<[f64; 3]>, PlanError> {
+    let (along, position, map) = (&input.along, input.position, &input.problem.map);
+    let rest = along.sub_line(
+        input.progress,
+        along.total,
+        Some([position[0], position[1]]),
+    );
+    let end = along
+        .line()
+        .last()
+        .copied()
+        .unwrap_or_else(|| along.point_at(input.progress));
+    let goal = fm2::flight_point(map, end, settings.flight_level_m).ok_or_else(|| {
+        from_position(Fm2Error::Blocked {
+            what: "goal",
+            x: end[0],
+            y: end[1],
+        })
+    })?;
+    fm2::solve_between(map, &rest, settings, control, position, goal, true)
+        .map(|solved| solved.points)
+        .map_err(from_position)
+}
+
+/// The old path's point nearest to the UAV among those not behind it along the zigzag.
+fn nearest_index(path: &[[f64; 3]], p: [f64; 3], params: &[f64], progress: f64) -> usize {
+    path.iter()
+        .zip(params)
+        .enumerate()
+        .filter(|(_, (_, s))| **s >= progress - 1.0)
+        .min_by(|a, b| dist3(*a.1 .0, p).total_cmp(&dist3(*b.1 .0, p)))
+        .map_or(0, |(n, _)| n)
+}

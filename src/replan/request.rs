@@ -1,0 +1,345 @@
+//! A replan request: its wire types, and every field checked at once into the
+//! [`Input`] the other steps trust.
+
+use std::borrow::Cow;
+use std::time::SystemTime;
+
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use super::along::Along;
+use super::held::{check_held, Held};
+use super::obstacles::{add_to_map, check_obstacles, CheckedObstacle, UsedObstacle};
+use super::ARC_STEP_M;
+use crate::coverage::{self, Zigzag};
+use crate::request::{
+    AreaSpec, FieldError, InvalidRequest, Limits, MapSpec, ParamsSpec, PlanRequest, Problem,
+};
+use crate::terrain::Map;
+
+/// Where the UAV is: `[x, y, z]` in the map frame (metres), or WGS84 with an
+/// absolute altitude (needs `map.origin`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(untagged)]
+pub enum PositionSpec {
+    /// Local metres, z in the map's vertical datum.
+    Local([f64; 3]),
+    /// Longitude and latitude in degrees, altitude in metres (the map's datum).
+    Geo {
+        /// Longitude (degrees).
+        lon: f64,
+        /// Latitude (degrees).
+        lat: f64,
+        /// Altitude (metres, the map's vertical datum).
+        alt_m: f64,
+    },
+}
+
+/// An obstacle that appeared during the flight.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct NewObstacle {
+    /// Vertices in the local frame (metres).
+    #[schema(value_type = Vec<Vec<f64>>)]
+    pub polygon: Vec<[f64; 2]>,
+    /// Absolute height of the top (metres, the map's datum).
+    pub top_m: f64,
+    /// When it stops mattering (RFC 3339); an obstacle already expired is ignored.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub expires_at: Option<String>,
+}
+
+/// A replan request: the plan's own map, area and parameters, its α, the UAV's
+/// position and the new obstacles.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ReplanRequest {
+    /// The original request's map.
+    pub map: MapSpec,
+    /// The original request's area.
+    pub area: AreaSpec,
+    /// The original request's parameters.
+    #[serde(default)]
+    pub params: ParamsSpec,
+    /// α of the plan being flown (degrees).
+    pub alpha_deg: f64,
+    /// Where the UAV is now.
+    pub position: PositionSpec,
+    /// How far along the zigzag the UAV is (metres along Ct); by default the
+    /// zigzag's point nearest to the position.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub progress_m: Option<f64>,
+    /// The obstacles that appeared.
+    #[serde(default)]
+    pub obstacles: Vec<NewObstacle>,
+    /// The id of the job whose plan is being flown, if the service still holds it:
+    /// its path is reused instead of recomputed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plan_id: Option<String>,
+    /// Clearance kept from new obstacles (default one cell).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clearance_m: Option<f64>,
+    /// How far the UAV may be from the zigzag (default the corridor radius).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_offset_m: Option<f64>,
+}
+
+/// A replan request checked: the plan being flown, where the UAV is along it, and
+/// the map with the new obstacles. `'h` borrows from the held plan, if any.
+#[derive(Debug)]
+pub(super) struct Input<'h> {
+    /// The plan's map, area and parameters.
+    pub problem: Cow<'h, Problem>,
+    /// α of the plan being flown (degrees).
+    pub alpha_deg: f64,
+    /// The zigzag being flown at α.
+    pub zigzag: Cow<'h, Zigzag>,
+    /// Arc length along the zigzag's flown polyline.
+    pub along: Along<'h>,
+    /// Where the UAV is (m).
+    pub position: [f64; 3],
+    /// Where along the zigzag the UAV is taken to be (m).
+    pub progress: f64,
+    /// The plan's map with the new obstacles, grown by the clearance.
+    pub new_map: Map,
+    /// The new obstacles that have not expired.
+    pub obstacles: Vec<UsedObstacle>,
+}
+
+impl Input<'_> {
+    /// Whether the new obstacles changed column (i, j).
+    pub fn column_changed(&self, i: usize, j: usize) -> bool {
+        self.new_map.blocked_layers(i, j) != self.problem.map.blocked_layers(i, j)
+    }
+}
+
+/// Check every field of `req` (the map, area and parameters with the plan request's
+/// parser, against the held plan's when there is one), and give the [`Input`] or
+/// all the errors found. A check that combines fields runs once each of them is
+/// valid.
+pub(super) fn parse<'h>(
+    req: &ReplanRequest,
+    limits: &Limits,
+    held: Held<'h>,
+) -> Result<Input<'h>, InvalidRequest> {
+    let mut errors = Vec::new();
+    let alpha_ok = req.alpha_deg.is_finite();
+    if !alpha_ok {
+        errors.push(FieldError::new(
+            "/alpha_deg",
+            "must be a finite number of degrees",
+        ));
+    }
+    check_held(req, held, alpha_ok, &mut errors);
+    let problem = problem(req, limits, held, &mut errors);
+    let fields = Fields::parse(req, problem.as_deref(), limits, &mut errors);
+    let input = match (problem, fields) {
+        (Some(problem), Some(fields)) if alpha_ok => {
+            locate(problem, req.alpha_deg, fields, held, &mut errors)
+        }
+        _ => None,
+    };
+    match input {
+        Some(input) if errors.is_empty() => Ok(input),
+        _ => Err(InvalidRequest(errors)),
+    }
+}
+
+/// The held job's parsed map, area and parameters, or the request's parsed.
+fn problem<'h>(
+    req: &ReplanRequest,
+    limits: &Limits,
+    held: Held<'h>,
+    errors: &mut Vec<FieldError>,
+) -> Option<Cow<'h, Problem>> {
+    if let Held::Plan(h) = held {
+        return Some(Cow::Borrowed(&h.problem));
+    }
+    let base = PlanRequest {
+        map: req.map.clone(),
+        area: req.area.clone(),
+        params: req.params.clone(),
+    };
+    match base.parse(limits) {
+        Ok(problem) => Some(Cow::Owned(problem)),
+        Err(InvalidRequest(e)) => {
+            errors.extend(e);
+            None
+        }
+    }
+}
+
+/// The replan's own fields, each checked on its own (against the plan's map and
+/// parameters where it needs them).
+struct Fields {
+    position: [f64; 3],
+    /// `None`: the zigzag's point nearest to the position.
+    progress: Option<f64>,
+    obstacles: Vec<CheckedObstacle>,
+    clearance: f64,
+    max_offset: f64,
+}
+
+impl Fields {
+    /// The fields, or `None` when one is invalid, or has its default or its bounds
+    /// from a plan that did not parse (`problem` is `None`: its errors are pushed).
+    fn parse(
+        req: &ReplanRequest,
+        problem: Option<&Problem>,
+        limits: &Limits,
+        errors: &mut Vec<FieldError>,
+    ) -> Option<Self> {
+        let position = position(req.position, problem.map(|p| &p.map), errors);
+        let progress = match req.progress_m {
+            Some(s) if !(s.is_finite() && s >= 0.0) => {
+                errors.push(FieldError::new(
+                    "/progress_m",
+                    "must be a non-negative number of metres along the zigzag",
+                ));
+                None
+            }
+            given => Some(given),
+        };
+        let obstacles = check_obstacles(&req.obstacles, limits, SystemTime::now(), errors);
+        let clearance = metres(
+            "/clearance_m",
+            req.clearance_m.or(problem.map(|p| p.map.cell_size())),
+            f64::INFINITY,
+            errors,
+        );
+        let radius = problem.map(|p| p.params.corridor_radius_m);
+        let max_offset = metres(
+            "/max_offset_m",
+            req.max_offset_m.or(radius),
+            radius.unwrap_or(f64::INFINITY),
+            errors,
+        );
+        Some(Self {
+            position: position?,
+            progress: progress?,
+            obstacles,
+            clearance: clearance?,
+            max_offset: max_offset?,
+        })
+    }
+}
+
+/// The UAV's position in the map frame, when it is finite; `map` converts lon/lat
+/// (`None`: the map did not parse, and a lon/lat position cannot be checked).
+fn position(
+    spec: PositionSpec,
+    map: Option<&Map>,
+    errors: &mut Vec<FieldError>,
+) -> Option<[f64; 3]> {
+    let position = match spec {
+        PositionSpec::Local(q) => q,
+        PositionSpec::Geo { lon, lat, alt_m } => {
+            let Some(origin) = map?.origin() else {
+                errors.push(FieldError::new(
+                    "/map/origin",
+                    "a lon/lat position needs map.origin",
+                ));
+                return None;
+            };
+            let [x, y] = origin.to_local(lon, lat);
+            [x, y, alt_m]
+        }
+    };
+    if position.iter().all(|v| v.is_finite()) {
+        Some(position)
+    } else {
+        errors.push(FieldError::new(
+            "/position",
+            "coordinates must be finite numbers",
+        ));
+        None
+    }
+}
+
+/// A distance field (its value, or its default when known) between 0 and `max`.
+fn metres(
+    pointer: &str,
+    value: Option<f64>,
+    max: f64,
+    errors: &mut Vec<FieldError>,
+) -> Option<f64> {
+    let v = value?;
+    if v.is_finite() && (0.0..=max).contains(&v) {
+        return Some(v);
+    }
+    let message = if max.is_finite() {
+        format!("must be between 0 and the corridor radius ({max} m)")
+    } else {
+        "must be a non-negative number of metres".into()
+    };
+    errors.push(FieldError::new(pointer, message));
+    None
+}
+
+/// The checks that combine fields: the UAV must be in free space on the map with
+/// the new obstacles, and within `max_offset_m` of the zigzag where it is along it.
+fn locate<'h>(
+    problem: Cow<'h, Problem>,
+    alpha_deg: f64,
+    fields: Fields,
+    held: Held<'h>,
+    errors: &mut Vec<FieldError>,
+) -> Option<Input<'h>> {
+    let (new_map, obstacles) = add_to_map(&problem.map, fields.obstacles, fields.clearance);
+    let position = fields.position;
+    if !new_map.is_free_point(position) {
+        errors.push(FieldError::new(
+            "/position",
+            format!(
+                "({:.1}, {:.1}, {:.1}) lies outside the map, in terrain or in an obstacle",
+                position[0], position[1], position[2]
+            ),
+        ));
+    }
+    let (zigzag, along) = match held {
+        Held::Plan(h) => (Cow::Borrowed(&h.zigzag), Along::new(&h.line)),
+        _ => {
+            let p = &problem.params;
+            let zz = coverage::zigzag(problem.area.vertices(), alpha_deg, p.band_spacing_m);
+            let line = zz.polyline(ARC_STEP_M);
+            (Cow::Owned(zz), Along::new(line))
+        }
+    };
+    let progress = match fields.progress {
+        Some(s) if s > along.total + 1e-6 => {
+            errors.push(FieldError::new(
+                "/progress_m",
+                format!(
+                    "must be between 0 and the zigzag's length ({:.1} m)",
+                    along.total
+                ),
+            ));
+            None
+        }
+        Some(s) => Some(s),
+        None => Some(along.project([position[0], position[1]]).0),
+    };
+    if let Some(progress) = progress {
+        let on_line = along.point_at(progress);
+        let offset = (on_line[0] - position[0]).hypot(on_line[1] - position[1]);
+        if offset > fields.max_offset + 1e-9 {
+            errors.push(FieldError::new(
+                "/position",
+                format!(
+                    "{offset:.1} m from the zigzag at {progress:.1} m along it: more than the {} m allowed",
+                    fields.max_offset
+                ),
+            ));
+        }
+    }
+    Some(Input {
+        problem,
+        alpha_deg,
+        zigzag,
+        along,
+        position,
+        progress: progress?,
+        new_map,
+        obstacles,
+    })
+}
