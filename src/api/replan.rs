@@ -8,7 +8,7 @@ use super::extract::{ApiJson, MissionQuery, ResultFormat};
 use super::format::render;
 use super::telemetry::record_timings;
 use super::AppState;
-use crate::replan::{replan, replan_held, ReplanRequest, ReplanResult};
+use crate::replan::{invalid_fields, replan, replan_held, ReplanRequest, ReplanResult};
 use crate::request::FieldError;
 
 /// Replan in flight: the path from the UAV's `position` to the goal along the rest
@@ -42,12 +42,10 @@ pub async fn post_replan(
     MissionQuery(mission): MissionQuery,
     ApiJson(request): ApiJson<ReplanRequest>,
 ) -> Result<Response, ApiError> {
-    let held = match &request.plan_id {
+    let limits = app.limits;
+    let held = match request.plan_id.as_deref().map(uuid::Uuid::parse_str) {
         None => None,
-        Some(text) => {
-            let id = uuid::Uuid::parse_str(text).map_err(|_| {
-                ApiError::Invalid(vec![FieldError::new("/plan_id", "not a job id (a UUID)")])
-            })?;
+        Some(Ok(id)) => {
             let (job, plan) = app
                 .jobs
                 .get_held(id)
@@ -55,8 +53,16 @@ pub async fn post_replan(
             let result = job.result.ok_or(ApiError::NotReady(job.status))?;
             Some((result, plan))
         }
+        Some(Err(_)) => {
+            // Reported with every other invalid field, which checking needs the map for.
+            let mut errors = app
+                .jobs
+                .run(move |_| Ok(invalid_fields(&request, &limits)))
+                .await?;
+            errors.push(FieldError::new("/plan_id", "not a job id (a UUID)"));
+            return Err(ApiError::Invalid(errors));
+        }
     };
-    let limits = app.limits;
     let result: ReplanResult = app
         .jobs
         .run(move |control| {

@@ -277,7 +277,8 @@ fn metres(
 }
 
 /// The checks that combine fields: the UAV must be in free space on the map with
-/// the new obstacles, and within `max_offset_m` of the zigzag where it is along it.
+/// the new obstacles, and within `max_offset_m` of the zigzag where it is along it,
+/// and `progress_m` no farther than the zigzag's end. `None` when it is farther.
 fn locate<'h>(
     problem: Cow<'h, Problem>,
     alpha_deg: f64,

@@ -346,3 +346,116 @@ fn a_held_job_refuses_a_request_for_another_map_area_parameters_or_angle() {
     // The same request is fine.
     assert!(replan_held(&base, &limits, &Control::new(), held()).is_ok());
 }
+
+#[test]
+fn every_invalid_field_of_a_replan_is_reported_at_once() {
+    let mut req = request(0.4, vec![tower(0.5, 15.0, 60.0)]);
+    req.alpha_deg = f64::NAN;
+    req.params.w_max = Some(-0.5);
+    req.position = PositionSpec::Local([f64::NAN, 100.0, 100.0]);
+    req.progress_m = Some(-1.0);
+    let mut late = tower(0.6, 10.0, 40.0);
+    late.top_m = f64::INFINITY;
+    late.expires_at = Some("soon".into());
+    let mut flat = tower(0.7, 10.0, 40.0);
+    flat.polygon.truncate(2);
+    req.obstacles.extend([late, flat]);
+    req.clearance_m = Some(-1.0);
+    req.max_offset_m = Some(f64::INFINITY);
+    // A held result without a path, which a replan cannot splice onto.
+    let mut pathless = planned().clone();
+    pathless.path.clear();
+    let errors = match replan(&req, &Limits::default(), &Control::new(), Some(&pathless)) {
+        Err(PlanError::Invalid(e)) => e.0,
+        other => panic!("expected a 422, got {other:?}"),
+    };
+    let pointers: Vec<&str> = errors.iter().map(|e| e.pointer.as_str()).collect();
+    assert_eq!(
+        pointers,
+        [
+            "/alpha_deg",
+            "/plan_id",
+            "/params/w_max",
+            "/position",
+            "/progress_m",
+            "/obstacles/1/expires_at",
+            "/obstacles/1/top_m",
+            "/obstacles/2/polygon",
+            "/clearance_m",
+            "/max_offset_m",
+        ],
+        "{errors:?}"
+    );
+
+    // Once the fields are each valid, the checks that combine them run: a position
+    // inside the new tower and a progress past the zigzag's end, both reported.
+    let mut req = request(0.4, vec![tower(0.5, 15.0, 60.0)]);
+    let inside = tower(0.5, 15.0, 60.0).top_m - 30.0;
+    let centre = planned().path[(0.5 * planned().path.len() as f64) as usize];
+    req.position = PositionSpec::Local([centre[0], centre[1], inside]);
+    req.progress_m = Some(1e6);
+    match replan(&req, &Limits::default(), &Control::new(), Some(planned())) {
+        Err(PlanError::Invalid(e)) => {
+            let pointers: Vec<&str> = e.0.iter().map(|e| e.pointer.as_str()).collect();
+            assert_eq!(pointers, ["/position", "/progress_m"], "{e:?}");
+        }
+        other => panic!("expected a 422, got {other:?}"),
+    }
+}
+
+#[tokio::test]
+async fn over_http_a_plan_id_that_is_no_job_id_is_reported_with_every_other_invalid_field() {
+    use serde_json::json;
+    let app = crate::api::spawn_app().await;
+    let mut body = crate::api::example();
+    body["alpha_deg"] = json!(planned().alpha_deg);
+    body["position"] = json!(planned().path[100]);
+    body["plan_id"] = json!("not-a-job");
+    body["progress_m"] = json!(-1.0);
+    body["clearance_m"] = json!(-1.0);
+    let p = crate::api::problem(
+        app.post_json("/v1/replan", &body).await,
+        422,
+        "invalid-request",
+    )
+    .await;
+    let pointers: Vec<&str> = p["errors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["pointer"].as_str().unwrap())
+        .collect();
+    assert_eq!(pointers, ["/progress_m", "/clearance_m", "/plan_id"], "{p}");
+    app.stop().await.unwrap();
+}
+
+#[test]
+fn a_replan_reports_the_flown_plans_de_and_says_so_when_no_de_ran() {
+    let req = request(0.4, vec![tower(0.5, 15.0, 60.0)]);
+    let limits = Limits::default();
+    let with_job = replan_held(&req, &limits, &Control::new(), held()).unwrap();
+    let with_result = replan(&req, &limits, &Control::new(), Some(planned())).unwrap();
+    assert_eq!(with_job.plan.de, planned().de);
+    assert_eq!(with_result.plan.de, planned().de);
+    for r in [&with_job, &with_result] {
+        // The zigzag is the plan's, so is the length of it outside the area.
+        assert_eq!(
+            r.plan.coverage.zigzag_outside_m,
+            planned().coverage.zigzag_outside_m
+        );
+        assert!(r.plan.corridor_columns > 0 && r.plan.fm2_cells > 0);
+        assert_eq!(r.plan.timings_ms.de, 0.0);
+    }
+    // Without the plan: no DE report to give, and none made up.
+    let fresh = replan(&req, &limits, &Control::new(), None).unwrap();
+    let de = &fresh.plan.de;
+    assert_eq!((de.evaluations, de.population, de.generations), (0, 0, 0));
+    for row in [de.best, de.worst, de.median, de.mean] {
+        assert_eq!(row.alpha_deg, req.alpha_deg);
+        assert_eq!(row.cost_m, fresh.plan.cost_m);
+    }
+    assert_eq!(
+        fresh.plan.coverage.zigzag_outside_m,
+        planned().coverage.zigzag_outside_m
+    );
+}
