@@ -11,7 +11,7 @@
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use crate::geometry::{dist3, distance_to_segment};
+use crate::geometry::{dist2, dist3, distance_to_segment};
 use crate::terrain::Map;
 
 /// The default tolerance as a fraction of the cell size: a quarter cell (2.5 m on the
@@ -252,7 +252,7 @@ fn first_failure(
         dense
             .iter()
             .enumerate()
-            .map(|(k, q)| (k, (q[0] - p[0]).hypot(q[1] - p[1])))
+            .map(|(k, q)| (k, dist2([q[0], q[1]], [p[0], p[1]])))
             .fold(
                 (0, f64::INFINITY),
                 |best, c| if c.1 < best.1 { c } else { best },

@@ -379,7 +379,7 @@ impl Field<'_> {
 mod tests {
     use super::*;
     use crate::fmm::{arrival_times, point_source};
-    use crate::geometry::{distance_to_segment, length3};
+    use crate::geometry::{dist2, distance_to_segment, length3};
 
     /// Times from a point `goal` (cell units) over `speed` with unit cells.
     fn times_from(shape: Shape, speed: &[f64], goal: [f64; 3]) -> Vec<f64> {
@@ -455,8 +455,7 @@ mod tests {
         let path =
             descend(shape, &times, start, goal, &DescentSettings::default()).expect("a path");
         check_path(shape, &times, &path, start, goal);
-        let d = |a: [f64; 2], b: [f64; 2]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
-        let geodesic = d([50.5, 20.5], [31.0, 40.0]) + 1.0 + d([30.0, 40.0], [10.5, 20.5]);
+        let geodesic = dist2([50.5, 20.5], [31.0, 40.0]) + 1.0 + dist2([30.0, 40.0], [10.5, 20.5]);
         let len = length3(&path);
         // Measured: length within 1 % of the geodesic (a path hugging the corner).
         assert!(
@@ -482,7 +481,7 @@ mod tests {
             descend(shape, &times, start, goal, &DescentSettings::default()).expect("a path");
         check_path(shape, &times, &path, start, goal);
         // The slab unrolls: the x–z detour over its top edge, with y in quadrature.
-        let xz = d([25.5, 5.5], [16.0, 20.0]) + 1.0 + d([15.0, 20.0], [5.5, 8.5]);
+        let xz = dist2([25.5, 5.5], [16.0, 20.0]) + 1.0 + dist2([15.0, 20.0], [5.5, 8.5]);
         let geodesic = (xz * xz + 20.0f64.powi(2)).sqrt();
         let len = length3(&path);
         // Measured: 1.7 % longer than the geodesic.

@@ -623,6 +623,7 @@ pub fn point_source(shape: Shape, h: f64, speed: &[f64], centre_metres: [f64; 3]
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::dist2;
 
     /// Centre of cell `idx` in metres.
     fn centre(shape: Shape, h: f64, idx: usize) -> [f64; 3] {
@@ -757,8 +758,7 @@ mod tests {
     /// units) from `s` (left of it) to `q` (right of it), both below y_top: straight
     /// to the corner (x0, y_top), across the wall's top, straight to `q`.
     fn around_wall(s: [f64; 2], q: [f64; 2], x0: f64, y_top: f64) -> f64 {
-        let d = |a: [f64; 2], b: [f64; 2]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
-        d(s, [x0, y_top]) + 1.0 + d([x0 + 1.0, y_top], q)
+        dist2(s, [x0, y_top]) + 1.0 + dist2([x0 + 1.0, y_top], q)
     }
 
     #[test]

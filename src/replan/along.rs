@@ -84,19 +84,15 @@ impl<'a> Along<'a> {
                 0.0
             };
             let (ex, ey) = (a[0] + t * d[0] - p[0], a[1] + t * d[1] - p[1]);
-            let dist2 = ex * ex + ey * ey;
-            if dist2 < best.1 {
-                best = (t, dist2, n);
+            let squared = ex * ex + ey * ey;
+            if squared < best.1 {
+                best = (t, squared, n);
             }
         }
-        let (t, dist2, n) = best;
-        if dist2.is_finite() {
+        let (t, squared, n) = best;
+        if squared.is_finite() {
             let (a, b) = (self.line[n], self.line[n + 1]);
-            (
-                self.cumulative[n] + t * (b[0] - a[0]).hypot(b[1] - a[1]),
-                dist2.sqrt(),
-                n,
-            )
+            (self.cumulative[n] + t * dist2(a, b), squared.sqrt(), n)
         } else {
             (0.0, f64::INFINITY, lo)
         }

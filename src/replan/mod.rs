@@ -9,12 +9,11 @@
 //! parsed map and what else a replan needs ([`HeldPlan`]), so that a replan naming
 //! it recomputes nothing else.
 //!
-//! The steps, in order: [`request`] checks every field into an input (the map with
-//! the new obstacles, where the UAV is along the zigzag); [`old_path`] finds the old
-//! path from the UAV on; [`span`] finds the columns the obstacles change and the
-//! stretch of the old path around them; [`local`] runs FM² on that stretch;
-//! [`splice`] joins the old path's ends to the new stretch; [`report`] builds the
-//! answer.
+//! The steps, in order, one module each: `request` checks every field into an input
+//! (the map with the new obstacles, where the UAV is along the zigzag); `old_path`
+//! finds the old path from the UAV on; `span` finds the columns the obstacles change
+//! and the stretch of the old path around them; `local` runs FM² on that stretch;
+//! `splice` joins the old path's ends to the new stretch; `report` builds the answer.
 
 mod along;
 mod held;

@@ -12,6 +12,7 @@ use super::held::{check_held, Held};
 use super::obstacles::{add_to_map, check_obstacles, CheckedObstacle, UsedObstacle};
 use super::ARC_STEP_M;
 use crate::coverage::{self, Zigzag};
+use crate::geometry::dist2;
 use crate::request::{
     AreaSpec, FieldError, InvalidRequest, Limits, MapSpec, ParamsSpec, PlanRequest, Problem,
 };
@@ -204,14 +205,14 @@ impl Fields {
         let clearance = metres(
             "/clearance_m",
             req.clearance_m.or(problem.map(|p| p.map.cell_size())),
-            f64::INFINITY,
+            None,
             errors,
         );
         let radius = problem.map(|p| p.params.corridor_radius_m);
         let max_offset = metres(
             "/max_offset_m",
             req.max_offset_m.or(radius),
-            radius.unwrap_or(f64::INFINITY),
+            radius.map(|r| (r, "the corridor radius")),
             errors,
         );
         Some(Self {
@@ -256,21 +257,23 @@ fn position(
     }
 }
 
-/// A distance field (its value, or its default when known) between 0 and `max`.
+/// A distance field (its value, or its default when known): a finite number of
+/// metres, at least 0 and, when `max` is given, at most its value (named by its
+/// words in the error).
 fn metres(
     pointer: &str,
     value: Option<f64>,
-    max: f64,
+    max: Option<(f64, &str)>,
     errors: &mut Vec<FieldError>,
 ) -> Option<f64> {
     let v = value?;
-    if v.is_finite() && (0.0..=max).contains(&v) {
+    let below = max.is_none_or(|(m, _)| v <= m);
+    if v.is_finite() && v >= 0.0 && below {
         return Some(v);
     }
-    let message = if max.is_finite() {
-        format!("must be between 0 and the corridor radius ({max} m)")
-    } else {
-        "must be a non-negative number of metres".into()
+    let message = match max {
+        Some((m, what)) => format!("must be between 0 and {what} ({m} m)"),
+        None => "must be a non-negative number of metres".into(),
     };
     errors.push(FieldError::new(pointer, message));
     None
@@ -322,7 +325,7 @@ fn locate<'h>(
     };
     if let Some(progress) = progress {
         let on_line = along.point_at(progress);
-        let offset = (on_line[0] - position[0]).hypot(on_line[1] - position[1]);
+        let offset = dist2(on_line, [position[0], position[1]]);
         if offset > fields.max_offset + 1e-9 {
             errors.push(FieldError::new(
                 "/position",
