@@ -1,41 +1,21 @@
-//! RFC 3339 timestamps (UTC) without a date-time dependency.
+//! RFC 3339 timestamps (UTC, milliseconds) for the jobs' `created_at`, `started_at`
+//! and `finished_at`.
 
-use std::time::{SystemTime, UNIX_EPOCH};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
-/// `t` as `YYYY-MM-DDThh:mm:ss.mmmZ` (UTC).
+/// The last millisecond RFC 3339 can write (9999-12-31T23:59:59.999Z).
+const LATEST: Duration = Duration::from_millis(253_402_300_799_999);
+
+/// `t` as `YYYY-MM-DDThh:mm:ss.mmmZ` (UTC). Times outside 1970 … 9999 are clamped
+/// to that range, so that formatting never fails.
 pub fn rfc3339(t: SystemTime) -> String {
-    let d = t.duration_since(UNIX_EPOCH).unwrap_or_default();
-    let secs = d.as_secs();
-    let (days, rem) = ((secs / 86_400) as i64, secs % 86_400);
-    let (y, m, day) = civil_from_days(days);
-    format!(
-        "{y:04}-{m:02}-{day:02}T{:02}:{:02}:{:02}.{:03}Z",
-        rem / 3600,
-        rem / 60 % 60,
-        rem % 60,
-        d.subsec_millis()
-    )
-}
-
-/// Days since 1970-01-01 to (year, month, day) in the proleptic Gregorian calendar
-/// (H. Hinnant's `civil_from_days`).
-fn civil_from_days(z: i64) -> (i64, u32, u32) {
-    let z = z + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    (y, m, d)
+    let since_epoch = t.duration_since(UNIX_EPOCH).unwrap_or_default();
+    humantime::format_rfc3339_millis(UNIX_EPOCH + since_epoch.min(LATEST)).to_string()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::time::Duration;
 
     #[test]
     fn known_instants_format_as_rfc3339() {
@@ -45,5 +25,18 @@ mod tests {
         assert_eq!(rfc3339(leap), "2000-02-29T00:00:00.123Z");
         let t = UNIX_EPOCH + Duration::from_secs(1_798_761_599);
         assert_eq!(rfc3339(t), "2026-12-31T23:59:59.000Z");
+        // Sub-millisecond digits are cut, not rounded.
+        let t = UNIX_EPOCH + Duration::from_nanos(1_999_999);
+        assert_eq!(rfc3339(t), "1970-01-01T00:00:00.001Z");
+    }
+
+    #[test]
+    fn times_outside_the_format_are_clamped() {
+        assert_eq!(
+            rfc3339(UNIX_EPOCH - Duration::from_secs(1)),
+            "1970-01-01T00:00:00.000Z"
+        );
+        let far = UNIX_EPOCH + Duration::from_secs(300_000_000_000);
+        assert_eq!(rfc3339(far), "9999-12-31T23:59:59.999Z");
     }
 }
