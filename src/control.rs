@@ -23,6 +23,33 @@ pub enum Stage {
     Done,
 }
 
+impl Stage {
+    /// Every stage, in pipeline order.
+    pub const ALL: [Stage; 6] = [
+        Self::Validate,
+        Self::De,
+        Self::Velocity,
+        Self::Arrival,
+        Self::Path,
+        Self::Done,
+    ];
+
+    /// Rough fraction of a whole plan done once `fraction` (0 … 1) of this stage is:
+    /// each stage weighted by its usual share of a plan's time (FMM arrival dominates).
+    pub fn overall(self, fraction: f64) -> f64 {
+        let (lo, hi) = match self {
+            Self::Validate => (0.0, 0.02),
+            Self::De => (0.02, 0.30),
+            Self::Velocity => (0.30, 0.40),
+            Self::Arrival => (0.40, 0.90),
+            Self::Path => (0.90, 1.0),
+            Self::Done => (1.0, 1.0),
+        };
+        // `min` keeps a stage's end from rounding past the next one's start.
+        (lo + (hi - lo) * fraction).min(hi)
+    }
+}
+
 /// The work was cancelled at a checkpoint.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 #[error("cancelled")]
@@ -89,5 +116,23 @@ impl Control {
         if let Some(f) = &self.progress {
             f(stage, fraction.clamp(0.0, 1.0));
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn overall_progress_never_decreases_across_stages() {
+        let mut last = 0.0;
+        for stage in Stage::ALL {
+            for f in [0.0, 0.3, 1.0] {
+                let p = stage.overall(f);
+                assert!(p >= last, "{stage:?} {f}: {p} < {last}");
+                last = p;
+            }
+        }
+        assert_eq!(last, 1.0);
     }
 }

@@ -8,7 +8,7 @@ use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use crate::jobs::{Failure, JobStatus, Rejected};
+use crate::jobs::{Failure, JobStatus, Rejected, StoreError, SubmitError};
 use crate::plan::PlanError;
 use crate::request::{FieldError, InvalidRequest};
 
@@ -72,6 +72,8 @@ pub enum ApiError {
     },
     /// The service is shutting down.
     ShuttingDown,
+    /// The job store cannot answer now (logged with its details).
+    StoreUnavailable(String),
     /// The plan ran past the per-job time limit.
     TimeLimit(Duration),
     /// No or a wrong bearer token.
@@ -90,6 +92,23 @@ impl From<Rejected> for ApiError {
         match r {
             Rejected::QueueFull { capacity } => Self::QueueFull { capacity },
             Rejected::ShuttingDown => Self::ShuttingDown,
+        }
+    }
+}
+
+impl From<StoreError> for ApiError {
+    fn from(e: StoreError) -> Self {
+        match e {
+            StoreError::Unavailable(what) => Self::StoreUnavailable(what),
+        }
+    }
+}
+
+impl From<SubmitError> for ApiError {
+    fn from(e: SubmitError) -> Self {
+        match e {
+            SubmitError::Rejected(r) => r.into(),
+            SubmitError::Store(s) => s.into(),
         }
     }
 }
@@ -137,7 +156,7 @@ impl ApiError {
             Self::NotFound(_) | Self::JobNotFound(_) => StatusCode::NOT_FOUND,
             Self::NotReady(_) => StatusCode::CONFLICT,
             Self::QueueFull { .. } => StatusCode::TOO_MANY_REQUESTS,
-            Self::ShuttingDown => StatusCode::SERVICE_UNAVAILABLE,
+            Self::ShuttingDown | Self::StoreUnavailable(_) => StatusCode::SERVICE_UNAVAILABLE,
             Self::Unauthorized { .. } => StatusCode::UNAUTHORIZED,
             Self::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
             Self::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
@@ -232,6 +251,12 @@ impl ApiError {
                 "the service is shutting down and takes no new plans: retry on another replica".into(),
                 vec![],
             ),
+            Self::StoreUnavailable(_) => (
+                "store-unavailable",
+                "Job store unavailable",
+                "the job store cannot be reached now: retry after the Retry-After seconds".into(),
+                vec![],
+            ),
             Self::TimeLimit(limit) => (
                 "time-limit",
                 "The plan took too long",
@@ -276,8 +301,10 @@ impl ApiError {
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        if let Self::Internal(what) = &self {
-            tracing::error!(error = %what, "internal error");
+        match &self {
+            Self::Internal(what) => tracing::error!(error = %what, "internal error"),
+            Self::StoreUnavailable(what) => tracing::error!(error = %what, "job store unavailable"),
+            _ => {}
         }
         let status = self.status();
         let body = serde_json::to_vec(&self.problem()).unwrap_or_default();
@@ -294,6 +321,9 @@ impl IntoResponse for ApiError {
             }
             Self::ShuttingDown => {
                 headers.insert(header::RETRY_AFTER, RETRY_AFTER_SHUTDOWN_S.into());
+            }
+            Self::StoreUnavailable(_) => {
+                headers.insert(header::RETRY_AFTER, RETRY_AFTER_FULL_S.into());
             }
             Self::Unauthorized { wrong } => {
                 let value = if wrong {
@@ -335,5 +365,18 @@ mod tests {
         assert_eq!(p.kind, "urn:fm2cover:problem:infeasible");
         let e: ApiError = Failure::TimeLimit(Duration::from_secs(3)).into();
         assert_eq!(e.status(), StatusCode::UNPROCESSABLE_ENTITY);
+    }
+
+    #[test]
+    fn an_unavailable_store_is_503_with_retry_after_and_hides_its_details() {
+        let e: ApiError =
+            StoreError::Unavailable("redis at store-host:6379 refused the connection".into())
+                .into();
+        assert_eq!(e.status(), StatusCode::SERVICE_UNAVAILABLE);
+        let p = e.problem();
+        assert_eq!(p.kind, "urn:fm2cover:problem:store-unavailable");
+        assert!(!p.detail.contains("store-host"), "{}", p.detail);
+        let r = e.into_response();
+        assert!(r.headers().contains_key(header::RETRY_AFTER));
     }
 }

@@ -13,7 +13,8 @@ use super::extract::{JobId, MissionQuery, PlanJson, ResultFormat};
 use super::format::render;
 use super::telemetry::record_timings;
 use super::AppState;
-use crate::jobs::{rfc3339, JobSnapshot, JobStatus, Planned, Progress};
+use crate::control::Control;
+use crate::jobs::{rfc3339, JobInput, JobSnapshot, JobStatus, Planned, Progress};
 use crate::plan::{plan_and_keep, PlanResult};
 use crate::request::PlanRequest;
 
@@ -82,8 +83,7 @@ impl JobView {
 pub(super) fn planned(
     request: PlanRequest,
     limits: crate::request::Limits,
-) -> impl FnOnce(&crate::control::Control) -> Result<Planned, crate::plan::PlanError> + Send + 'static
-{
+) -> impl FnOnce(&Control) -> Result<Planned, crate::plan::PlanError> + Send + 'static {
     move |control| {
         let (result, problem) = plan_and_keep(&request, &limits, control)?;
         record_timings("plan", &result.timings_ms);
@@ -92,6 +92,14 @@ pub(super) fn planned(
             keep: Some((request, problem)),
         })
     }
+}
+
+/// What runs the service's jobs: [`planned`] within `limits`.
+pub fn planner(
+    limits: crate::request::Limits,
+) -> impl Fn(JobInput, &Control) -> Result<Planned, crate::plan::PlanError> + Send + Sync + 'static
+{
+    move |input, control| planned(input.request, limits)(control)
 }
 
 /// Queue a plan.
@@ -120,7 +128,7 @@ pub async fn submit_job(
     State(app): State<AppState>,
     PlanJson(request): PlanJson,
 ) -> Result<Response, ApiError> {
-    let snapshot = app.jobs.submit(planned(request, app.limits))?;
+    let snapshot = app.jobs.submit(JobInput::plan(request))?;
     let location = format!("/v1/jobs/{}", snapshot.id);
     Ok((
         StatusCode::ACCEPTED,
@@ -151,7 +159,7 @@ pub async fn job_status(
 ) -> Result<Json<JobView>, ApiError> {
     let s = app
         .jobs
-        .get(id)
+        .get(id)?
         .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
     Ok(Json(JobView::new(s, &app.replica)))
 }
@@ -185,10 +193,12 @@ pub async fn job_result(
 ) -> Result<Response, ApiError> {
     let s = app
         .jobs
-        .get(id)
+        .get(id)?
         .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
-    match s.result {
+    match app.jobs.result(id)? {
         Some(result) => render(result.as_ref(), format, &mission),
+        // Succeeded but gone since: it has just expired or been deleted.
+        None if s.status == JobStatus::Succeeded => Err(ApiError::JobNotFound(id.to_string())),
         None => Err(ApiError::NotReady(s.status)),
     }
 }
@@ -210,10 +220,11 @@ pub async fn cancel_job(
     State(app): State<AppState>,
     JobId(id): JobId,
 ) -> Result<Response, ApiError> {
-    let s = app
+    let cancel = app
         .jobs
-        .cancel(id)
+        .cancel(id)?
         .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
+    let s = cancel.snapshot().clone();
     let status = if s.status == JobStatus::Running {
         StatusCode::ACCEPTED
     } else {

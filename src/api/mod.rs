@@ -217,8 +217,11 @@ pub struct Service {
 impl Service {
     /// Bind the address and build the application; must run inside a tokio runtime.
     pub async fn bind(config: &Config) -> anyhow::Result<Self> {
-        let jobs =
-            Jobs::new(JobSettings::from_config(config)).context("starting the planning pool")?;
+        let jobs = Jobs::new(
+            JobSettings::from_config(config),
+            jobs::planner(config.limits()),
+        )
+        .context("starting the planning pool")?;
         telemetry::prometheus();
         let state = AppState {
             jobs,

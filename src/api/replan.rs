@@ -48,12 +48,12 @@ pub async fn post_replan(
             let id = uuid::Uuid::parse_str(text).map_err(|_| {
                 ApiError::Invalid(vec![FieldError::new("/plan_id", "not a job id (a UUID)")])
             })?;
-            let (job, plan) = app
+            let job = app
                 .jobs
-                .get_held(id)
+                .get_held(id)?
                 .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
-            let result = job.result.ok_or(ApiError::NotReady(job.status))?;
-            Some((result, plan))
+            let result = job.result.ok_or(ApiError::NotReady(job.snapshot.status))?;
+            Some((result, job.plan))
         }
     };
     let limits = app.limits;

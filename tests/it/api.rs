@@ -2,10 +2,13 @@
 //! ephemeral port, a real HTTP client.
 
 use std::net::SocketAddr;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use fm2cover::api::Service;
+use fm2cover::api::{AppState, Service};
 use fm2cover::config::Config;
+use fm2cover::jobs::Jobs;
 use reqwest::header::{ACCEPT, AUTHORIZATION, CONTENT_TYPE, LOCATION, RETRY_AFTER};
 use reqwest::StatusCode;
 use serde_json::{json, Value};
@@ -44,6 +47,41 @@ pub(crate) async fn spawn_app_with(mut config: Config) -> TestApp {
     }
 }
 
+/// The application with `config` around `jobs`, which the test built (on a manual
+/// clock, or with a planner no request can ask for), bound to 127.0.0.1 on a free
+/// port. Stopping it drains the jobs as the service does.
+pub(crate) async fn spawn_app_around(config: Config, jobs: Arc<Jobs>) -> TestApp {
+    let shutting_down = Arc::new(AtomicBool::new(false));
+    let state = AppState {
+        jobs: Arc::clone(&jobs),
+        limits: config.limits(),
+        token: config.token.as_deref().map(Arc::from),
+        body_limit: config.body_limit,
+        shutting_down: Arc::clone(&shutting_down),
+        replica: Arc::from("test-replica"),
+    };
+    let router = fm2cover::api::app(&config, state).unwrap();
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    let (stop, stopped) = oneshot::channel::<()>();
+    let grace = config.shutdown_grace;
+    let server = tokio::spawn(async move {
+        axum::serve(listener, router)
+            .with_graceful_shutdown(async move {
+                let _ = stopped.await;
+                shutting_down.store(true, Ordering::SeqCst);
+                jobs.shutdown(grace).await;
+            })
+            .await
+    });
+    TestApp {
+        addr,
+        client: reqwest::Client::new(),
+        stop: Some(stop),
+        server,
+    }
+}
+
 impl TestApp {
     pub(crate) fn url(&self, path: &str) -> String {
         format!("http://{}{path}", self.addr)
@@ -51,6 +89,10 @@ impl TestApp {
 
     pub(crate) async fn get(&self, path: &str) -> reqwest::Response {
         self.client.get(self.url(path)).send().await.unwrap()
+    }
+
+    pub(crate) async fn delete(&self, path: &str) -> reqwest::Response {
+        self.client.delete(self.url(path)).send().await.unwrap()
     }
 
     pub(crate) async fn post_json(&self, path: &str, body: &Value) -> reqwest::Response {
@@ -256,12 +298,7 @@ async fn a_cancelled_running_job_ends_cancelled() {
     .await;
     assert!(p["detail"].as_str().unwrap().contains("cancelled"), "{p}");
     // Cancelling again changes nothing.
-    let r = app
-        .client
-        .delete(app.url(&format!("/v1/jobs/{id}")))
-        .send()
-        .await
-        .unwrap();
+    let r = app.delete(&format!("/v1/jobs/{id}")).await;
     assert_eq!(r.status(), StatusCode::OK);
     assert_eq!(r.json::<Value>().await.unwrap()["status"], "cancelled");
     app.stop().await.unwrap();

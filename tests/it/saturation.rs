@@ -2,19 +2,17 @@
 //! nothing it took; a job over the time limit fails clearly and frees its worker; a
 //! job that panics leaves the others intact; the job store stays at its bound.
 
-use std::net::SocketAddr;
-use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use fm2cover::api::{app, AppState};
 use fm2cover::config::Config;
-use fm2cover::jobs::{JobSettings, Jobs};
+use fm2cover::control::Control;
+use fm2cover::jobs::{JobInput, JobSettings, Jobs, ManualClock};
 use reqwest::header::RETRY_AFTER;
 use reqwest::StatusCode;
 use serde_json::{json, Value};
 
-use crate::api::{grid_request, problem, slow_example, spawn_app_with, TestApp};
+use crate::api::{grid_request, problem, slow_example, spawn_app_around, spawn_app_with, TestApp};
 
 /// Poll `/readyz` until `ok` holds for it (at most 20 s).
 async fn until_ready(app: &TestApp, ok: impl Fn(&Value) -> bool) -> Value {
@@ -105,70 +103,36 @@ async fn a_job_over_the_time_limit_fails_with_a_clear_error_and_frees_its_worker
     app.stop().await.unwrap();
 }
 
-/// The application around a [`Jobs`] the test holds too, so that it can queue work
-/// no request can express (a planner that panics).
-async fn serve_with_jobs(config: Config) -> (SocketAddr, Arc<Jobs>, reqwest::Client) {
-    let jobs = Jobs::new(JobSettings::from_config(&config)).unwrap();
-    let state = AppState {
-        jobs: Arc::clone(&jobs),
-        limits: config.limits(),
-        token: None,
-        body_limit: config.body_limit,
-        shutting_down: Arc::new(AtomicBool::new(false)),
-        replica: Arc::from("saturation-test"),
+/// The DE seed that makes the planner of [`with_a_planner_bug`] panic.
+const BUG_SEED: u64 = 0xB06;
+
+/// The service's jobs, except that a request with DE seed [`BUG_SEED`] makes the
+/// planner panic: a bug no real request can reach on purpose.
+fn with_a_planner_bug(config: &Config) -> Arc<Jobs> {
+    let real = fm2cover::api::jobs::planner(config.limits());
+    let planner = move |input: JobInput, control: &Control| {
+        if input.request.params.de.as_ref().and_then(|de| de.seed) == Some(BUG_SEED) {
+            panic!("injected planner bug: secret detail");
+        }
+        real(input, control)
     };
-    let router = app(&config, state).unwrap();
-    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let addr = listener.local_addr().unwrap();
-    tokio::spawn(async move { axum::serve(listener, router).await });
-    (addr, jobs, reqwest::Client::new())
+    Jobs::new(JobSettings::from_config(config), planner).unwrap()
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_job_that_panics_fails_alone_and_the_others_finish() {
-    let (addr, jobs, client) = serve_with_jobs(Config {
+    let config = Config {
         workers: Some(1),
         ..Config::default()
-    })
-    .await;
-    let url = |p: &str| format!("http://{addr}{p}");
-    let submit = |body: Value| {
-        let client = client.clone();
-        let url = url("/v1/jobs");
-        async move {
-            let r = client.post(url).json(&body).send().await.unwrap();
-            assert_eq!(r.status(), StatusCode::ACCEPTED);
-            r.json::<Value>().await.unwrap()["id"]
-                .as_str()
-                .unwrap()
-                .to_string()
-        }
     };
+    let app = spawn_app_around(config.clone(), with_a_planner_bug(&config)).await;
     // Before, the bug, after: all on the one worker, in this order.
-    let before = submit(slow_example(50, 2000)).await;
-    let bug = jobs
-        .submit(|_| -> Result<fm2cover::plan::PlanResult, _> {
-            panic!("injected planner bug: secret detail")
-        })
-        .unwrap()
-        .id
-        .to_string();
-    let after = submit(grid_request()).await;
-    let wait = |id: String| {
-        let (client, url) = (client.clone(), url(&format!("/v1/jobs/{id}")));
-        async move {
-            let t = Instant::now();
-            loop {
-                let v: Value = client.get(&url).send().await.unwrap().json().await.unwrap();
-                if ["succeeded", "failed", "cancelled"].contains(&v["status"].as_str().unwrap()) {
-                    return v;
-                }
-                assert!(t.elapsed() < Duration::from_secs(60), "{v}");
-                tokio::time::sleep(Duration::from_millis(10)).await;
-            }
-        }
-    };
-    let v = wait(bug).await;
+    let before = app.submit(&slow_example(50, 2000)).await;
+    let mut bug = grid_request();
+    bug["params"]["de"]["seed"] = json!(BUG_SEED);
+    let bug = app.submit(&bug).await;
+    let after = app.submit(&grid_request()).await;
+    let (v, _) = app.wait(&bug).await;
     assert_eq!(v["status"], "failed", "{v}");
     assert_eq!(v["error"]["type"], "urn:fm2cover:problem:internal", "{v}");
     assert!(
@@ -176,40 +140,36 @@ async fn a_job_that_panics_fails_alone_and_the_others_finish() {
         "details stay in the log: {v}"
     );
     for id in [before, after] {
-        let v = wait(id).await;
+        let (v, _) = app.wait(&id).await;
         assert_eq!(v["status"], "succeeded", "{v}");
     }
-    let ready: Value = client
-        .get(url("/readyz"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let ready = until_ready(&app, |_| true).await;
     assert_eq!(
         (ready["running"].as_u64(), ready["queue_depth"].as_u64()),
         (Some(0), Some(0))
     );
-    let r = client
-        .post(url("/v1/zigzag"))
-        .json(&grid_request())
-        .send()
-        .await
-        .unwrap();
+    let r = app.post_json("/v1/zigzag", &grid_request()).await;
     assert_eq!(r.status(), StatusCode::OK);
+    app.stop().await.unwrap();
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_job_store_keeps_at_most_its_bound_and_drops_finished_jobs_after_the_ttl() {
     let ttl = Duration::from_millis(1500);
-    let app = spawn_app_with(Config {
+    let config = Config {
         workers: Some(1),
         max_finished_jobs: 5,
         job_ttl: ttl,
         ..Config::default()
-    })
-    .await;
+    };
+    let clock = Arc::new(ManualClock::new());
+    let jobs = Jobs::with_clock(
+        JobSettings::from_config(&config),
+        fm2cover::api::jobs::planner(config.limits()),
+        clock.clone(),
+    )
+    .unwrap();
+    let app = spawn_app_around(config, jobs).await;
     // 40 jobs that fail at once (an invalid value), on one worker: FIFO, so the
     // last submitted is the last to finish.
     let mut bad = grid_request();
@@ -235,8 +195,10 @@ async fn the_job_store_keeps_at_most_its_bound_and_drops_finished_jobs_after_the
     assert_eq!(kept, ids[35..].to_vec());
     let r = app.get(&format!("/v1/jobs/{}", ids[0])).await;
     problem(r, 404, "job-not-found").await;
-    // After the time to live, none is left.
-    tokio::time::sleep(ttl + Duration::from_millis(800)).await;
+    // Up to the time to live they stay; after it, none is left.
+    clock.advance(ttl - Duration::from_millis(1));
+    assert_eq!(known(ids.clone()).await, ids[35..].to_vec());
+    clock.advance(Duration::from_millis(1));
     assert!(known(ids.clone()).await.is_empty());
     app.stop().await.unwrap();
 }
