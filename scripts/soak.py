@@ -104,20 +104,20 @@ class Soak:
         """Poll a job until it ends; count its outcome."""
         with self.lock:
             self.jobs["accepted"] += 1
+        outcome = None
         if cancel:
-            status, _ = self.request("DELETE", f"/v1/jobs/{job_id}")
+            status, data = self.request("DELETE", f"/v1/jobs/{job_id}")
             self.count("cancel", status)
+            # 200: cancelled while queued, or it had finished and is now removed
+            # (later reads 404); either way the answer is its end.
+            if status == 200:
+                outcome = self.outcome(json.loads(data))
         limit = time.monotonic() + 120
-        while True:
+        while outcome is None:
             status, data = self.request("GET", f"/v1/jobs/{job_id}")
             if status == 200:
-                v = json.loads(data)
-                if v["status"] in TERMINAL:
-                    outcome = v["status"]
-                    if outcome == "failed":
-                        e = v.get("error") or {}
-                        if not (e.get("type") and e.get("detail")):
-                            outcome = "lost"  # failed without a reason
+                outcome = self.outcome(json.loads(data))
+                if outcome is not None:
                     break
             elif status != 429:
                 outcome = "lost"
@@ -130,6 +130,18 @@ class Soak:
             self.jobs[outcome] += 1
             if outcome == "lost":
                 self.lost.append(f"{job_id}: {status} {data[:200]!r}")
+
+    @staticmethod
+    def outcome(v):
+        """How a job's status ends it: its status, "lost" for a failure without a
+        reason, None while it runs."""
+        if v["status"] not in TERMINAL:
+            return None
+        if v["status"] == "failed":
+            e = v.get("error") or {}
+            if not (e.get("type") and e.get("detail")):
+                return "lost"  # failed without a reason
+        return v["status"]
 
     def submit(self, body, cancel=False, op="job"):
         status, data = self.request("POST", "/v1/jobs", json.dumps(body).encode())

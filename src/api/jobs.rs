@@ -14,7 +14,7 @@ use super::format::render;
 use super::telemetry::record_timings;
 use super::AppState;
 use crate::control::Control;
-use crate::jobs::{rfc3339, JobInput, JobSnapshot, JobStatus, Planned, Progress};
+use crate::jobs::{rfc3339, Deletion, JobInput, JobSnapshot, JobStatus, Planned, Progress};
 use crate::plan::{plan_and_keep, PlanResult};
 use crate::request::PlanRequest;
 
@@ -112,7 +112,15 @@ pub fn planner(
     request_body(content = PlanRequest, content_type = "application/json"),
     responses(
         (status = 202, description = "Queued", body = JobAccepted,
-            headers(("Location" = String, description = "The job's status URL, /v1/jobs/{id}"))),
+            headers(("Location" = String, description = "The job's status URL, /v1/jobs/{id}")),
+            links(
+                ("GetJob" = (operation_id = "job_status", parameters(("id" = "$response.body#/id")),
+                    description = "The job's status")),
+                ("GetJobResult" = (operation_id = "job_result", parameters(("id" = "$response.body#/id")),
+                    description = "The job's result, once it has succeeded")),
+                ("DeleteJob" = (operation_id = "cancel_job", parameters(("id" = "$response.body#/id")),
+                    description = "Cancel the job, or remove it once finished")),
+            )),
         (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
         (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body over the limit", body = Problem, content_type = "application/problem+json"),
@@ -203,16 +211,17 @@ pub async fn job_result(
     }
 }
 
-/// Cancel a job: a queued job is cancelled at once (200), a running one stops at
-/// its next checkpoint (202); a finished job stays as it is (200).
+/// Cancel or remove a job: a queued job is cancelled at once (200), a running one
+/// stops at its next checkpoint (202), a finished one (succeeded, failed or
+/// cancelled) is removed (200, with its last state): then it answers 404.
 #[utoipa::path(
     delete, path = "/v1/jobs/{id}", tag = "jobs",
     params(("id" = Uuid, Path, description = "The job's id")),
     responses(
-        (status = 200, description = "Cancelled, or already finished", body = JobView),
+        (status = 200, description = "Queued: cancelled now (kept until it expires); or finished: removed (its last state)", body = JobView),
         (status = 202, description = "Running: it stops at its next checkpoint", body = JobView),
         (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
-        (status = 404, description = "No such job (or expired)", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No such job (or expired, or removed)", body = Problem, content_type = "application/problem+json"),
     ),
     security((), ("bearer" = []))
 )]
@@ -220,15 +229,10 @@ pub async fn cancel_job(
     State(app): State<AppState>,
     JobId(id): JobId,
 ) -> Result<Response, ApiError> {
-    let cancel = app
-        .jobs
-        .cancel(id)?
-        .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
-    let s = cancel.snapshot().clone();
-    let status = if s.status == JobStatus::Running {
-        StatusCode::ACCEPTED
-    } else {
-        StatusCode::OK
+    let (status, s) = match app.jobs.delete(id)? {
+        None => return Err(ApiError::JobNotFound(id.to_string())),
+        Some(Deletion::Removed(s) | Deletion::Cancelled(s)) => (StatusCode::OK, s),
+        Some(Deletion::Stopping(s)) => (StatusCode::ACCEPTED, s),
     };
     Ok((status, Json(JobView::new(s, &app.replica))).into_response())
 }

@@ -115,11 +115,12 @@ pub fn app(config: &Config, state: AppState) -> anyhow::Result<Router> {
     } else {
         metrics_routes()
     };
-    let (router, spec) = OpenApiRouter::with_openapi(openapi::ApiDoc::openapi())
+    let (router, mut spec) = OpenApiRouter::with_openapi(openapi::ApiDoc::openapi())
         .merge(v1)
         .merge(open_routes())
         .merge(metrics)
         .split_for_parts();
+    openapi::link_fields_in_camel_case(&mut spec);
     let replica = HeaderValue::from_str(&state.replica)
         .with_context(|| format!("replica id {:?}", state.replica))?;
     let body_limit = config.body_limit;

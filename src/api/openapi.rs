@@ -46,7 +46,53 @@ impl Modify for BearerScheme {
 
 /// The OpenAPI document of the service, as served at `/openapi.json`.
 pub fn openapi() -> utoipa::openapi::OpenApi {
-    super::routes().split_for_parts().1
+    let mut spec = super::routes().split_for_parts().1;
+    link_fields_in_camel_case(&mut spec);
+    spec
+}
+
+/// Name the fields of every response link as OpenAPI does (`operationId`,
+/// `operationRef`, `requestBody`): utoipa 5 writes them in snake case, which tools
+/// that follow links (schemathesis' stateful phase) do not read.
+pub(crate) fn link_fields_in_camel_case(spec: &mut utoipa::openapi::OpenApi) {
+    use utoipa::openapi::RefOr;
+    for item in spec.paths.paths.values_mut() {
+        let operations = [
+            &mut item.get,
+            &mut item.put,
+            &mut item.post,
+            &mut item.delete,
+            &mut item.options,
+            &mut item.head,
+            &mut item.patch,
+            &mut item.trace,
+        ];
+        for operation in operations.into_iter().flatten() {
+            for response in operation.responses.responses.values_mut() {
+                let RefOr::T(response) = response else {
+                    continue;
+                };
+                for link in response.links.values_mut() {
+                    let RefOr::T(link) = link else { continue };
+                    let extensions = link.extensions.get_or_insert_with(Default::default);
+                    let fields = [
+                        ("operationId", std::mem::take(&mut link.operation_id).into()),
+                        (
+                            "operationRef",
+                            std::mem::take(&mut link.operation_ref).into(),
+                        ),
+                        ("requestBody", link.request_body.take().unwrap_or_default()),
+                    ];
+                    for (name, value) in fields {
+                        let empty = value.is_null() || value.as_str() == Some("");
+                        if !empty {
+                            extensions.insert(name.into(), value);
+                        }
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// The document as committed at `openapi/openapi.json` (pretty JSON, final newline).

@@ -297,10 +297,90 @@ async fn a_cancelled_running_job_ends_cancelled() {
     )
     .await;
     assert!(p["detail"].as_str().unwrap().contains("cancelled"), "{p}");
-    // Cancelling again changes nothing.
+    // Deleting it again, now that it has finished, removes it: its last state, then 404.
     let r = app.delete(&format!("/v1/jobs/{id}")).await;
     assert_eq!(r.status(), StatusCode::OK);
     assert_eq!(r.json::<Value>().await.unwrap()["status"], "cancelled");
+    problem(
+        app.get(&format!("/v1/jobs/{id}")).await,
+        404,
+        "job-not-found",
+    )
+    .await;
+    app.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn deleting_a_finished_job_removes_it_and_then_every_route_of_it_is_404() {
+    let app = spawn_app().await;
+    let mut failing = grid_request();
+    failing["params"]["band_spacing_m"] = json!(0);
+    for body in [grid_request(), failing] {
+        let id = app.submit(&body).await;
+        let (done, _) = app.wait(&id).await;
+        assert!(["succeeded", "failed"].contains(&done["status"].as_str().unwrap()));
+        let r = app.delete(&format!("/v1/jobs/{id}")).await;
+        assert_eq!(r.status(), StatusCode::OK);
+        let last: Value = r.json().await.unwrap();
+        assert_eq!(last, done, "the answer is its last state");
+        for path in [format!("/v1/jobs/{id}"), format!("/v1/jobs/{id}/result")] {
+            problem(app.get(&path).await, 404, "job-not-found").await;
+        }
+        // Deleting twice: the second finds nothing.
+        problem(
+            app.delete(&format!("/v1/jobs/{id}")).await,
+            404,
+            "job-not-found",
+        )
+        .await;
+    }
+    app.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn deleting_a_queued_or_running_job_cancels_it_and_keeps_it_until_deleted_again() {
+    let app = spawn_app_with(Config {
+        workers: Some(1),
+        ..Config::default()
+    })
+    .await;
+    // 10⁶ evaluations hold the only worker, so the second job waits.
+    let running = app.submit(&slow_example(100, 10_000)).await;
+    let queued = app.submit(&grid_request()).await;
+    let t = Instant::now();
+    while app.job(&running).await["status"] != "running" {
+        assert!(t.elapsed() < Duration::from_secs(10), "never started");
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+    // Queued: cancelled at once (200), and kept.
+    let r = app.delete(&format!("/v1/jobs/{queued}")).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    let v: Value = r.json().await.unwrap();
+    assert_eq!(
+        (v["status"].as_str(), v["cancel_requested"].as_bool()),
+        (Some("cancelled"), Some(true))
+    );
+    assert_eq!(app.job(&queued).await["status"], "cancelled");
+    // Running: asked to stop (202); it ends cancelled, and is kept.
+    let r = app.delete(&format!("/v1/jobs/{running}")).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let v: Value = r.json().await.unwrap();
+    assert_eq!(v["cancel_requested"], true, "{v}");
+    let (done, _) = app.wait(&running).await;
+    assert_eq!(done["status"], "cancelled", "{done}");
+    // Both have finished now: deleting removes them.
+    for id in [&queued, &running] {
+        assert_eq!(
+            app.delete(&format!("/v1/jobs/{id}")).await.status(),
+            StatusCode::OK
+        );
+        problem(
+            app.get(&format!("/v1/jobs/{id}")).await,
+            404,
+            "job-not-found",
+        )
+        .await;
+    }
     app.stop().await.unwrap();
 }
 
@@ -936,6 +1016,35 @@ async fn the_committed_openapi_equals_the_generated_and_the_served_one() {
     assert!(served["components"]["schemas"].get("PlanRequest").is_some());
     assert!(served["components"]["schemas"].get("Problem").is_some());
     app.stop().await.unwrap();
+}
+
+#[test]
+fn a_queued_job_links_to_its_status_result_and_delete_by_operation_id() {
+    let spec: Value = serde_json::from_str(&fm2cover::api::openapi::openapi_json()).unwrap();
+    let operation_ids: Vec<&str> = spec["paths"]
+        .as_object()
+        .unwrap()
+        .values()
+        .flat_map(|item| item.as_object().unwrap().values())
+        .filter_map(|op| op["operationId"].as_str())
+        .collect();
+    let links = spec["paths"]["/v1/jobs"]["post"]["responses"]["202"]["links"]
+        .as_object()
+        .expect("links on 202");
+    let mut targets: Vec<&str> = links
+        .values()
+        .map(|l| {
+            assert_eq!(l["parameters"], json!({"id": "$response.body#/id"}), "{l}");
+            assert!(
+                l.get("operation_id").is_none(),
+                "OpenAPI's field names: {l}"
+            );
+            l["operationId"].as_str().expect("operationId")
+        })
+        .collect();
+    targets.sort_unstable();
+    assert_eq!(targets, ["cancel_job", "job_result", "job_status"]);
+    assert!(targets.iter().all(|t| operation_ids.contains(t)));
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
