@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# Issue 6 in CI: start the real binary on a free loopback port with modest limits,
-# run schemathesis against the committed openapi/openapi.json, a short soak, then
-# SIGTERM it and require exit 0. Stops the service on any exit.
+# Robustness in CI: start the real binary on a free loopback port with modest limits,
+# run schemathesis against the committed openapi/openapi.json with every check and
+# every phase (the stateful one follows the document's links from POST /v1/jobs to
+# the job's GET, result and DELETE), a short soak, then SIGTERM it and require
+# exit 0. Stops the service on any exit.
 #
 # Usage: scripts/ci-robustness.sh [BINARY]
 #   BINARY          default: built with `cargo build --profile test --bin fm2cover`
@@ -48,16 +50,18 @@ for _ in $(seq 100); do
 done
 curl -fsS "$base/healthz" >/dev/null
 
-echo "== schemathesis: $examples examples per operation against $base"
+echo "== schemathesis: all checks, all phases, $examples examples per operation against $base"
 spec="$PWD/openapi/openapi.json"
-if ! (cd "$work" && timeout 420 "$venv/bin/st" run "$spec" --url "$base" \
+config="$PWD/scripts/schemathesis/schemathesis.toml"
+if ! (cd "$work" && timeout 600 "$venv/bin/st" --config-file "$config" run "$spec" --url "$base" \
   --max-examples "$examples" --seed 6 --workers 2 \
-  --checks not_a_server_error,status_code_conformance,response_schema_conformance \
+  --checks all --phases examples,coverage,fuzzing,stateful \
   --request-timeout 30 --generation-database none --no-color --warnings off) >"$work/st.txt" 2>&1; then
   cat "$work/st.txt"
   echo "schemathesis failed" >&2
   exit 1
 fi
+grep -E "Scenarios:|API Links:" "$work/st.txt"
 sed -n '/^API Operations:/,$p' "$work/st.txt"
 
 echo "== soak: at most $soak_requests operations and $soak_seconds s, $soak_concurrency at a time"
