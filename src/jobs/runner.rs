@@ -23,8 +23,6 @@ use super::held::HeldPlans;
 use super::job::{Failure, JobInput, JobSnapshot, JobStatus, Outcome, Planned, Progress};
 use super::memory::{MemoryStore, Retention};
 use super::pool::{Pool, Rejected};
-#[cfg(test)]
-use super::store::Lease;
 use super::store::{Cancel, Claim, Finished, JobStore, Standing, StoreError};
 use crate::control::Control;
 use crate::plan::{PlanError, PlanResult};
@@ -523,7 +521,7 @@ mod tests {
     use std::collections::VecDeque;
 
     use super::*;
-    use crate::jobs::ManualClock;
+    use crate::jobs::{Lease, ManualClock};
     use crate::request::Limits;
 
     fn settings() -> JobSettings {

@@ -1,4 +1,4 @@
-//! Saturation and isolation end to end (issue 6): a full queue answers 429 and loses
+//! Saturation and isolation end to end: a full queue answers 429 and loses
 //! nothing it took; a job over the time limit fails clearly and frees its worker; a
 //! job that panics leaves the others intact; the job store stays at its bound.
 
