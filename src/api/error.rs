@@ -8,7 +8,7 @@ use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use crate::jobs::{Failure, JobStatus, Rejected};
+use crate::jobs::{Failure, JobStatus, Rejected, StoreError, SubmitError};
 use crate::plan::PlanError;
 use crate::request::{FieldError, InvalidRequest};
 
@@ -74,6 +74,8 @@ pub enum ApiError {
     },
     /// The service is shutting down.
     ShuttingDown,
+    /// The job store cannot answer now (logged with its details).
+    StoreUnavailable(String),
     /// The plan ran past the per-job time limit.
     TimeLimit(Duration),
     /// No or a wrong bearer token.
@@ -92,6 +94,23 @@ impl From<Rejected> for ApiError {
         match r {
             Rejected::QueueFull { capacity } => Self::QueueFull { capacity },
             Rejected::ShuttingDown => Self::ShuttingDown,
+        }
+    }
+}
+
+impl From<StoreError> for ApiError {
+    fn from(e: StoreError) -> Self {
+        match e {
+            StoreError::Unavailable(what) => Self::StoreUnavailable(what),
+        }
+    }
+}
+
+impl From<SubmitError> for ApiError {
+    fn from(e: SubmitError) -> Self {
+        match e {
+            SubmitError::Rejected(r) => r.into(),
+            SubmitError::Store(s) => s.into(),
         }
     }
 }
@@ -138,7 +157,7 @@ impl ApiError {
             Self::NotFound(_) | Self::JobNotFound(_) => StatusCode::NOT_FOUND,
             Self::NotReady(_) => StatusCode::CONFLICT,
             Self::QueueFull { .. } => StatusCode::TOO_MANY_REQUESTS,
-            Self::ShuttingDown => StatusCode::SERVICE_UNAVAILABLE,
+            Self::ShuttingDown | Self::StoreUnavailable(_) => StatusCode::SERVICE_UNAVAILABLE,
             Self::Unauthorized { .. } => StatusCode::UNAUTHORIZED,
             Self::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
             Self::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
@@ -253,6 +272,12 @@ impl ApiError {
                 "shutting-down",
                 "Shutting down",
                 "the service is shutting down and takes no new plans: retry on another replica".into(),
+                vec![],
+            ),
+            Self::StoreUnavailable(_) => (
+                "store-unavailable",
+                "Job store unavailable",
+                "the job store cannot be reached now: retry after the Retry-After seconds".into(),
                 vec![],
             ),
             Self::TimeLimit(limit) => (
@@ -395,8 +420,10 @@ pub fn clip_echo(text: &str) -> String {
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        if let Self::Internal(what) = &self {
-            tracing::error!(error = %what, "internal error");
+        match &self {
+            Self::Internal(what) => tracing::error!(error = %what, "internal error"),
+            Self::StoreUnavailable(what) => tracing::error!(error = %what, "job store unavailable"),
+            _ => {}
         }
         let status = self.status();
         let body = serde_json::to_vec(&self.problem()).unwrap_or_default();
@@ -426,6 +453,9 @@ impl IntoResponse for ApiError {
                     header::ACCEPT_ENCODING,
                     HeaderValue::from_static("identity"),
                 );
+            }
+            Self::StoreUnavailable(_) => {
+                headers.insert(header::RETRY_AFTER, RETRY_AFTER_FULL_S.into());
             }
             Self::Unauthorized { wrong } => {
                 let value = if wrong {
@@ -514,5 +544,18 @@ mod tests {
             "{}",
             p.detail
         );
+    }
+
+    #[test]
+    fn an_unavailable_store_is_503_with_retry_after_and_hides_its_details() {
+        let e: ApiError =
+            StoreError::Unavailable("redis at store-host:6379 refused the connection".into())
+                .into();
+        assert_eq!(e.status(), StatusCode::SERVICE_UNAVAILABLE);
+        let p = e.problem();
+        assert_eq!(p.kind, "urn:fm2cover:problem:store-unavailable");
+        assert!(!p.detail.contains("store-host"), "{}", p.detail);
+        let r = e.into_response();
+        assert!(r.headers().contains_key(header::RETRY_AFTER));
     }
 }

@@ -13,7 +13,8 @@ use super::extract::{JobId, MissionQuery, PlanJson, ResultFormat};
 use super::format::render;
 use super::telemetry::record_timings;
 use super::AppState;
-use crate::jobs::{rfc3339, JobSnapshot, JobStatus, Planned, Progress};
+use crate::control::Control;
+use crate::jobs::{rfc3339, Deletion, JobInput, JobSnapshot, JobStatus, Planned, Progress};
 use crate::plan::{plan, validate, PlanResult};
 use crate::request::PlanRequest;
 
@@ -82,8 +83,7 @@ impl JobView {
 pub(super) fn planned(
     request: PlanRequest,
     limits: crate::request::Limits,
-) -> impl FnOnce(&crate::control::Control) -> Result<Planned, crate::plan::PlanError> + Send + 'static
-{
+) -> impl FnOnce(&Control) -> Result<Planned, crate::plan::PlanError> + Send + 'static {
     move |control| {
         let (mission, validate_ms) = validate(&request, &limits, control)?;
         let mut result = plan(&mission, &limits, control)?;
@@ -96,6 +96,14 @@ pub(super) fn planned(
     }
 }
 
+/// What runs the service's jobs: [`planned`] within `limits`.
+pub fn planner(
+    limits: crate::request::Limits,
+) -> impl Fn(JobInput, &Control) -> Result<Planned, crate::plan::PlanError> + Send + Sync + 'static
+{
+    move |input, control| planned(input.request, limits)(control)
+}
+
 /// Queue a plan.
 ///
 /// The request is read at once (malformed JSON, wrong types and unknown fields are
@@ -106,7 +114,15 @@ pub(super) fn planned(
     request_body(content = PlanRequest, content_type = "application/json"),
     responses(
         (status = 202, description = "Queued", body = JobAccepted,
-            headers(("Location" = String, description = "The job's status URL, /v1/jobs/{id}"))),
+            headers(("Location" = String, description = "The job's status URL, /v1/jobs/{id}")),
+            links(
+                ("GetJob" = (operation_id = "job_status", parameters(("id" = "$response.body#/id")),
+                    description = "The job's status")),
+                ("GetJobResult" = (operation_id = "job_result", parameters(("id" = "$response.body#/id")),
+                    description = "The job's result, once it has succeeded")),
+                ("DeleteJob" = (operation_id = "cancel_job", parameters(("id" = "$response.body#/id")),
+                    description = "Cancel the job, or remove it once finished")),
+            )),
         (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
         (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
         (status = 408, description = "The body did not arrive within the body timeout", body = Problem, content_type = "application/problem+json"),
@@ -124,7 +140,7 @@ pub async fn submit_job(
     State(app): State<AppState>,
     PlanJson(request): PlanJson,
 ) -> Result<Response, ApiError> {
-    let snapshot = app.jobs.submit(planned(request, app.limits))?;
+    let snapshot = app.jobs.submit(JobInput::plan(request))?;
     let location = format!("/v1/jobs/{}", snapshot.id);
     Ok((
         StatusCode::ACCEPTED,
@@ -155,7 +171,7 @@ pub async fn job_status(
 ) -> Result<Json<JobView>, ApiError> {
     let s = app
         .jobs
-        .get(id)
+        .get(id)?
         .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
     Ok(Json(JobView::new(s, &app.replica)))
 }
@@ -189,24 +205,27 @@ pub async fn job_result(
 ) -> Result<Response, ApiError> {
     let s = app
         .jobs
-        .get(id)
+        .get(id)?
         .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
-    match s.result {
+    match app.jobs.result(id)? {
         Some(result) => render(result.as_ref(), format, &mission),
+        // Succeeded but gone since: it has just expired or been deleted.
+        None if s.status == JobStatus::Succeeded => Err(ApiError::JobNotFound(id.to_string())),
         None => Err(ApiError::NotReady(s.status)),
     }
 }
 
-/// Cancel a job: a queued job is cancelled at once (200), a running one stops at
-/// its next checkpoint (202); a finished job stays as it is (200).
+/// Cancel or remove a job: a queued job is cancelled at once (200), a running one
+/// stops at its next checkpoint (202), a finished one (succeeded, failed or
+/// cancelled) is removed (200, with its last state): then it answers 404.
 #[utoipa::path(
     delete, path = "/v1/jobs/{id}", tag = "jobs",
     params(("id" = Uuid, Path, description = "The job's id")),
     responses(
-        (status = 200, description = "Cancelled, or already finished", body = JobView),
+        (status = 200, description = "Queued: cancelled now (kept until it expires); or finished: removed (its last state)", body = JobView),
         (status = 202, description = "Running: it stops at its next checkpoint", body = JobView),
         (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
-        (status = 404, description = "No such job (or expired)", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No such job (or expired, or removed)", body = Problem, content_type = "application/problem+json"),
     ),
     security((), ("bearer" = []))
 )]
@@ -214,14 +233,10 @@ pub async fn cancel_job(
     State(app): State<AppState>,
     JobId(id): JobId,
 ) -> Result<Response, ApiError> {
-    let s = app
-        .jobs
-        .cancel(id)
-        .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
-    let status = if s.status == JobStatus::Running {
-        StatusCode::ACCEPTED
-    } else {
-        StatusCode::OK
+    let (status, s) = match app.jobs.delete(id)? {
+        None => return Err(ApiError::JobNotFound(id.to_string())),
+        Some(Deletion::Removed(s) | Deletion::Cancelled(s)) => (StatusCode::OK, s),
+        Some(Deletion::Stopping(s)) => (StatusCode::ACCEPTED, s),
     };
     Ok((status, Json(JobView::new(s, &app.replica))).into_response())
 }

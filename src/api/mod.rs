@@ -141,11 +141,12 @@ pub fn app(config: &Config, state: AppState) -> anyhow::Result<Router> {
     } else {
         metrics_routes()
     };
-    let (router, spec) = OpenApiRouter::with_openapi(openapi::ApiDoc::openapi())
+    let (router, mut spec) = OpenApiRouter::with_openapi(openapi::ApiDoc::openapi())
         .merge(v1)
         .merge(open_routes())
         .merge(metrics)
         .split_for_parts();
+    openapi::link_fields_in_camel_case(&mut spec);
     let replica = HeaderValue::from_str(&state.replica)
         .with_context(|| format!("replica id {:?}", state.replica))?;
     let body_limit = config.body_limit;
@@ -275,8 +276,11 @@ const ANSWER_TIME: Duration = Duration::from_millis(500);
 impl Service {
     /// Bind the address and build the application; must run inside a tokio runtime.
     pub async fn bind(config: &Config) -> anyhow::Result<Self> {
-        let jobs =
-            Jobs::new(JobSettings::from_config(config)).context("starting the planning pool")?;
+        let jobs = Jobs::new(
+            JobSettings::from_config(config),
+            jobs::planner(config.limits()),
+        )
+        .context("starting the planning pool")?;
         telemetry::prometheus();
         let state = AppState::new(config, jobs);
         let router = app(config, state.clone())?;

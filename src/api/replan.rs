@@ -48,12 +48,12 @@ pub async fn post_replan(
     let held = match request.plan_id.as_deref().map(uuid::Uuid::parse_str) {
         None => None,
         Some(Ok(id)) => {
-            let (job, plan) = app
+            let job = app
                 .jobs
-                .get_held(id)
+                .get_held(id)?
                 .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
-            let result = job.result.ok_or(ApiError::NotReady(job.status))?;
-            Some((result, plan))
+            let result = job.result.ok_or(ApiError::NotReady(job.snapshot.status))?;
+            Some((result, job.plan))
         }
         Some(Err(_)) => {
             // Reported with every other invalid field, which checking needs the map for.
