@@ -7,6 +7,7 @@ mod corpus;
 mod de_sweep;
 mod dockerfile;
 mod exports;
+mod fixtures;
 mod fuzz;
 mod planner;
 mod readme;
