@@ -262,14 +262,43 @@ mod tests {
         assert_eq!(parse_replica_id(&made), Ok(made.clone()));
     }
 
+    /// The command line alone, with no environment variable read: each argument's
+    /// `env` is removed before parsing, whatever the test's environment holds.
+    fn parse_without_env(args: &[&str]) -> Result<Config, clap::Error> {
+        use clap::{CommandFactory, FromArgMatches};
+        let matches = Cli::command()
+            .mut_args(|a| a.env(None))
+            .try_get_matches_from(args)?;
+        Cli::from_arg_matches(&matches).map(|cli| cli.config)
+    }
+
     #[test]
     fn the_default_matches_an_empty_command_line() {
-        // Only meaningful when no FM2COVER_ variable is set in the test environment.
-        if std::env::vars().any(|(k, _)| k.starts_with("FM2COVER_")) {
-            return;
-        }
-        let cli = Cli::try_parse_from(["fm2cover"]).unwrap();
-        assert_eq!(cli.config, Config::default());
+        assert_eq!(parse_without_env(&["fm2cover"]).unwrap(), Config::default());
         assert_eq!(Config::default().limits().max_cells, DEFAULT_MAX_CELLS);
+        // The isolation is real: a flag still parses, so only the environment is gone.
+        let c = parse_without_env(&["fm2cover", "--queue-size", "5"]).unwrap();
+        assert_eq!(c.queue_size, 5);
+    }
+
+    #[test]
+    fn every_flag_has_its_fm2cover_variable() {
+        use clap::CommandFactory;
+        let command = Cli::command();
+        let mut flags = 0;
+        for arg in command.get_arguments() {
+            let Some(long) = arg.get_long() else { continue };
+            if long == "help" {
+                continue;
+            }
+            let expected = format!("FM2COVER_{}", long.replace('-', "_").to_uppercase());
+            assert_eq!(
+                arg.get_env().and_then(|e| e.to_str()),
+                Some(expected.as_str()),
+                "--{long}"
+            );
+            flags += 1;
+        }
+        assert_eq!(flags, 18);
     }
 }
