@@ -452,10 +452,41 @@ fn degenerate_input_gives_infinite_cost_and_no_panic() {
         assert!(z.is_empty() && z.arcs().is_empty() && z.polyline(1.0).is_empty());
         assert_eq!(z.cost_m, f64::INFINITY);
         assert!(z.start()[0].is_nan() && z.end()[1].is_nan());
-        let _ = strip_coverage(&poly, &z);
-        let _ = notch_length(&poly, &z);
-        let _ = footprint_coverage(&poly, &[[0.0, 0.0], [1.0, 0.0]], d);
-        let _ = outside_length(&poly, &[[0.0, 0.0], [f64::NAN, 0.0], [1.0, 0.0]]);
+        // With no bands, nothing is covered by strips and no band crosses a notch.
+        assert_eq!(strip_coverage(&poly, &z), 0.0, "{poly:?} {alpha} {d}");
+        assert_eq!(notch_length(&poly, &z), 0.0, "{poly:?} {alpha} {d}");
+        // A 1 m segment on the rectangle's south edge, photographed d to each side.
+        let (area, f) = footprint_coverage(&poly, &[[0.0, 0.0], [1.0, 0.0]], d);
+        if poly != r {
+            // A degenerate polygon has no area to cover.
+            assert_eq!((area, f), (0.0, 0.0), "{poly:?} {d}");
+        } else if !(d > 0.0 && d.is_finite()) {
+            assert_eq!((area, f), (5000.0, 0.0), "{d}");
+        } else {
+            // Inside the rectangle: the 1 × d strip and the east cap's quarter disc.
+            assert_eq!(area, 5000.0);
+            let inside = d + PI * d * d / 4.0;
+            if d >= 1.0 {
+                assert_relative_eq!(f, inside / 5000.0, max_relative = 1e-2);
+            } else {
+                // A 1 µm half width: a sliver, within the buffer's rounding at that scale.
+                assert!(f > 0.0 && f < 2.0 * inside / 5000.0, "{f}");
+            }
+        }
+        // The NaN splits the path into two single points: nothing is flown.
+        assert_eq!(
+            outside_length(&poly, &[[0.0, 0.0], [f64::NAN, 0.0], [1.0, 0.0]]),
+            (0.0, 0.0),
+            "{poly:?}"
+        );
+        if poly != r {
+            // A degenerate polygon counts the whole path as outside.
+            assert_eq!(
+                outside_length(&poly, &[[0.0, 0.0], [3.0, 4.0]]),
+                (5.0, 5.0),
+                "{poly:?}"
+            );
+        }
     }
     // A closing duplicate is ignored.
     let mut closed = r.clone();
