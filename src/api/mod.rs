@@ -267,6 +267,8 @@ impl Service {
         tracing::info!(addr = %listener.local_addr()?, workers = state.jobs.pool().workers(), replica = %state.replica, "serving");
         let drain = async move {
             shutdown.await;
+            // The pool closes first, so once `/readyz` answers 503 new plans are refused.
+            state.jobs.pool().close();
             state.shutting_down.store(true, Ordering::SeqCst);
             tracing::info!(
                 grace_s = grace.as_secs_f64(),

@@ -1011,10 +1011,24 @@ async fn shutdown_turns_readiness_off_refuses_new_plans_and_lets_running_ones_fi
         tokio::time::sleep(Duration::from_millis(5)).await;
     }
     let _ = app.stop.take().unwrap().send(());
-    tokio::time::sleep(Duration::from_millis(50)).await;
-    let r = app.get("/readyz").await;
-    assert_eq!(r.status(), StatusCode::SERVICE_UNAVAILABLE);
-    assert_eq!(r.json::<Value>().await.unwrap()["status"], "shutting_down");
+    // The signal is taken up by the server's task: readiness stays 200 `ready` until
+    // then and is 503 `shutting_down` from then on, while the plan still runs.
+    let t = Instant::now();
+    loop {
+        let r = app.get("/readyz").await;
+        let status = r.status();
+        let ready: Value = r.json().await.unwrap();
+        if status == StatusCode::SERVICE_UNAVAILABLE {
+            assert_eq!(ready["status"], "shutting_down");
+            break;
+        }
+        assert_eq!(
+            (status, &ready["status"]),
+            (StatusCode::OK, &json!("ready"))
+        );
+        assert!(t.elapsed() < Duration::from_secs(10), "still {ready}");
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
     let r = app.post_json("/v1/jobs", &example()).await;
     assert!(r.headers().contains_key(RETRY_AFTER));
     problem(r, 503, "shutting-down").await;
