@@ -8,6 +8,7 @@ use serde::de::DeserializeOwned;
 
 use super::error::ApiError;
 use super::AppState;
+use crate::export::Format;
 use crate::request::{check_declared_sizes, from_json, read_request, PlanRequest, ReadError};
 
 /// A JSON body read with [`crate::request::from_json`]: malformed JSON is 400, a
@@ -102,47 +103,6 @@ impl FromRequestParts<AppState> for JobId {
     }
 }
 
-/// Formats a result can be answered in. Adding one (qgc, wpl, kml) is one variant
-/// here and one arm in [`super::format::render`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ResultFormat {
-    /// The result body of DESIGN §2 (`application/json`).
-    Json,
-    /// RFC 7946 (`application/geo+json`).
-    GeoJson,
-    /// QGroundControl mission (`.plan`, JSON).
-    Qgc,
-    /// Mission Planner / QGC WPL 110 text (`.waypoints`).
-    Wpl,
-    /// KML 2.2 for Google Earth.
-    Kml,
-}
-
-impl ResultFormat {
-    /// Names accepted in `?format=`.
-    pub const NAMES: &'static [&'static str] = &["json", "geojson", "qgc", "wpl", "kml"];
-
-    fn from_name(name: &str) -> Option<Self> {
-        match name {
-            "json" => Some(Self::Json),
-            "geojson" => Some(Self::GeoJson),
-            "qgc" => Some(Self::Qgc),
-            "wpl" => Some(Self::Wpl),
-            "kml" => Some(Self::Kml),
-            _ => None,
-        }
-    }
-
-    fn from_media_type(media: &str) -> Option<Self> {
-        match media {
-            "application/json" => Some(Self::Json),
-            "application/geo+json" => Some(Self::GeoJson),
-            "application/vnd.google-earth.kml+xml" => Some(Self::Kml),
-            _ => None,
-        }
-    }
-}
-
 /// Mission-file settings from the query: `altitude_frame=absolute|relative` and
 /// `firmware=px4|ardupilot|generic` (defaults absolute, PX4).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -185,7 +145,7 @@ impl FromRequestParts<AppState> for MissionQuery {
 }
 
 /// `?format=` wins; else the first known media type in `Accept`; else JSON.
-impl FromRequestParts<AppState> for ResultFormat {
+impl FromRequestParts<AppState> for Format {
     type Rejection = ApiError;
 
     async fn from_request_parts(parts: &mut Parts, _: &AppState) -> Result<Self, ApiError> {

@@ -9,10 +9,11 @@ use utoipa::ToSchema;
 use uuid::Uuid;
 
 use super::error::{ApiError, Problem};
-use super::extract::{JobId, MissionQuery, PlanJson, ResultFormat};
+use super::extract::{JobId, MissionQuery, PlanJson};
 use super::format::render;
 use super::telemetry::record_timings;
 use super::AppState;
+use crate::export::Format;
 use crate::jobs::{rfc3339, JobSnapshot, JobStatus, Planned, Progress};
 use crate::plan::{plan_and_keep, PlanResult};
 use crate::request::PlanRequest;
@@ -180,7 +181,7 @@ pub async fn job_status(
 pub async fn job_result(
     State(app): State<AppState>,
     JobId(id): JobId,
-    format: ResultFormat,
+    format: Format,
     MissionQuery(mission): MissionQuery,
 ) -> Result<Response, ApiError> {
     let s = app

@@ -4,11 +4,12 @@ use axum::extract::State;
 use axum::response::Response;
 
 use super::error::{ApiError, Problem};
-use super::extract::{MissionQuery, PlanJson, ResultFormat};
+use super::extract::{MissionQuery, PlanJson};
 use super::format::render;
 use super::jobs::planned;
 use super::telemetry::record_timings;
 use super::AppState;
+use crate::export::Format;
 use crate::jobs::RunError;
 use crate::plan::{plan_zigzag, PlanResult, ZigzagResult};
 use crate::request::PlanRequest;
@@ -46,7 +47,7 @@ impl From<RunError> for ApiError {
 )]
 pub async fn post_plan(
     State(app): State<AppState>,
-    format: ResultFormat,
+    format: Format,
     MissionQuery(mission): MissionQuery,
     PlanJson(request): PlanJson,
 ) -> Result<Response, ApiError> {
@@ -77,7 +78,7 @@ pub async fn post_plan(
 )]
 pub async fn post_zigzag(
     State(app): State<AppState>,
-    format: ResultFormat,
+    format: Format,
     MissionQuery(mission): MissionQuery,
     PlanJson(request): PlanJson,
 ) -> Result<Response, ApiError> {

@@ -4,10 +4,11 @@ use axum::extract::State;
 use axum::response::Response;
 
 use super::error::{ApiError, Problem};
-use super::extract::{ApiJson, MissionQuery, ResultFormat};
+use super::extract::{ApiJson, MissionQuery};
 use super::format::render;
 use super::telemetry::record_timings;
 use super::AppState;
+use crate::export::Format;
 use crate::replan::{replan, replan_held, ReplanRequest, ReplanResult};
 use crate::request::FieldError;
 
@@ -38,7 +39,7 @@ use crate::request::FieldError;
 )]
 pub async fn post_replan(
     State(app): State<AppState>,
-    format: ResultFormat,
+    format: Format,
     MissionQuery(mission): MissionQuery,
     ApiJson(request): ApiJson<ReplanRequest>,
 ) -> Result<Response, ApiError> {

@@ -1,6 +1,8 @@
 //! Results in the formats other tools read: GeoJSON (RFC 7946), QGroundControl
-//! `.plan`, `QGC WPL 110` and KML, and the waypoints the mission files carry.
+//! `.plan`, `QGC WPL 110` and KML, the waypoints the mission files carry, and the
+//! one list of formats with the function that writes a result in any of them.
 
+pub mod format;
 pub mod geojson;
 pub mod kml;
 pub mod mission;
@@ -8,4 +10,5 @@ pub mod qgc;
 pub mod waypoints;
 pub mod wpl;
 
+pub use self::format::{render, Format};
 pub use self::geojson::{plan_geojson, zigzag_geojson, ExportError};
