@@ -6,6 +6,7 @@
 //! HTTP; `api` and `jobs` serve it.
 
 pub mod api;
+pub mod cli;
 pub mod config;
 pub mod control;
 pub mod coverage;
