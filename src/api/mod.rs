@@ -326,6 +326,8 @@ impl Service {
         let drain = async move {
             shutdown.await;
             let deadline = tokio::time::Instant::now() + grace;
+            // The pool closes first, so once `/readyz` answers 503 new plans are refused.
+            state.jobs.pool().close();
             state.shutting_down.store(true, Ordering::SeqCst);
             tracing::info!(
                 grace_s = grace.as_secs_f64(),

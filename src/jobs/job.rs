@@ -12,7 +12,7 @@ use uuid::Uuid;
 
 use crate::control::Stage;
 use crate::plan::{PlanError, PlanResult};
-use crate::request::{PlanRequest, Mission};
+use crate::request::{Mission, PlanRequest};
 
 /// Where a job is in its life.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, ToSchema)]

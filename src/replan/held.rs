@@ -9,7 +9,7 @@ use super::request::ReplanRequest;
 use super::{ms, ARC_STEP_M};
 use crate::coverage;
 use crate::plan::PlanResult;
-use crate::request::{FieldError, PlanRequest, Mission};
+use crate::request::{FieldError, Mission, PlanRequest};
 
 /// A finished plan kept for replanning: besides its result, what a replan of it
 /// reuses instead of recomputing (the parsed map, the zigzag, where the old path

@@ -14,7 +14,7 @@ use super::ARC_STEP_M;
 use crate::coverage::{self, Zigzag};
 use crate::geometry::dist2;
 use crate::request::{
-    AreaSpec, FieldError, InvalidRequest, Limits, MapSpec, ParamsSpec, PlanRequest, Mission,
+    AreaSpec, FieldError, InvalidRequest, Limits, MapSpec, Mission, ParamsSpec, PlanRequest,
 };
 use crate::terrain::Map;
 
