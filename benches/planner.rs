@@ -1,4 +1,4 @@
-//! Criterion benchmarks of the planner's stages (issue 5). Fixtures are built outside
+//! Criterion benchmarks of the planner's stages. Fixtures are built outside
 //! the timed loops, and every benchmark checks its answer against a reference first.
 //!
 //! Run: `cargo bench --bench planner` (add `-- NAME` to pick one).
@@ -189,7 +189,7 @@ fn fm2_and_plan(cr: &mut Criterion) {
 }
 
 /// Replan from mid-mission with one new tower on the path ahead, beside a full FM²
-/// of the same request (issue 8's target: the replan at most a quarter of it).
+/// of the same request (the target: the replan at most a quarter of it).
 fn replan_mid_mission(cr: &mut Criterion) {
     use fm2cover::replan::{
         replan, replan_held, HeldPlan, NewObstacle, PositionSpec, ReplanRequest,

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Our FMM side by side with scikit-fmm (issue 5), in one run on the same grids.
+"""Our FMM side by side with scikit-fmm, in one run on the same grids.
 
 1. travel_time: scikit-fmm's order-1 solver against ours (second order, the
    default; first order also timed) on (a) a free 118 x 87 x 40 grid with a point

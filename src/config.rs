@@ -334,6 +334,6 @@ mod tests {
             );
             flags += 1;
         }
-        assert_eq!(flags, 18);
+        assert_eq!(flags, 22);
     }
 }

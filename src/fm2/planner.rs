@@ -331,7 +331,7 @@ fn resample(points: &mut Vec<[f64; 3]>, max_step: f64) {
     let mut out = Vec::with_capacity(points.len());
     for w in points.windows(2) {
         let (a, b) = (w[0], w[1]);
-        let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt();
+        let len = crate::geometry::dist3(a, b);
         let pieces = (len / max_step).ceil().max(1.0) as usize;
         for q in 0..pieces {
             let t = q as f64 / pieces as f64;

@@ -89,16 +89,7 @@ pub fn plan(
     let xy: Vec<[f64; 2]> = path.points.iter().map(|p| [p[0], p[1]]).collect();
     let (area_m2, covered_fraction) =
         coverage::footprint_coverage(mission.area.vertices(), &xy, p.band_spacing_m / 2.0);
-    let path_length_m = path
-        .points
-        .windows(2)
-        .map(|w| {
-            ((w[1][0] - w[0][0]).powi(2)
-                + (w[1][1] - w[0][1]).powi(2)
-                + (w[1][2] - w[0][2]).powi(2))
-            .sqrt()
-        })
-        .sum();
+    let path_length_m = crate::geometry::length3(&path.points);
     let metrics = elapsed_ms(t);
     control.report(Stage::Done, 1.0);
     let Fm2Timings {

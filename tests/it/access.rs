@@ -1,4 +1,4 @@
-//! Who gets in (issue 6): the bearer token on every /v1 route of the document,
+//! Who gets in: the bearer token on every /v1 route of the document,
 //! health and readiness always open, metrics open unless asked otherwise, CORS for
 //! the configured origins only, and body and cell limits before the body is read.
 

@@ -1,4 +1,4 @@
-//! The HTTP service end to end (issue 3): the real service in-process on an
+//! The HTTP service end to end: the real service in-process on an
 //! ephemeral port, a real HTTP client.
 
 use std::net::SocketAddr;

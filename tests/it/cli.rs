@@ -1,4 +1,4 @@
-//! The command line end to end (issue 2, DESIGN §4).
+//! The command line end to end (DESIGN §4).
 
 use std::io::Write;
 use std::process::{Command, Stdio};

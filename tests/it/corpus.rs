@@ -1,4 +1,4 @@
-//! The bad-input corpus (issue 6): hand-written bad requests, each with the status,
+//! The bad-input corpus: hand-written bad requests, each with the status,
 //! the problem type and the JSON Pointer it must be answered with (and, where the
 //! wording matters, words its detail must hold). Every case goes to `/v1/plan` and
 //! `/v1/zigzag` (answered at once) and to `/v1/jobs` (refused at once, or accepted

@@ -1,4 +1,4 @@
-//! DE's best zigzag against a dense sweep of the angle (issue 2): costs, not angles,
+//! DE's best zigzag against a dense sweep of the angle: costs, not angles,
 //! are compared, since near-equal minima can lie far apart.
 
 use fm2cover::control::Control;

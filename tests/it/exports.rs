@@ -1,4 +1,4 @@
-//! Mission files of the built-in example read back by independent readers (issue 4):
+//! Mission files of the built-in example read back by independent readers:
 //! serde_json for the `.plan`, a hand parser for WPL, roxmltree for KML.
 
 use std::sync::OnceLock;

@@ -1,4 +1,4 @@
-//! Fuzz targets as proptests (issue 6; nightly and cargo-fuzz are not available):
+//! Fuzz targets as proptests (nightly and cargo-fuzz are not available):
 //! the request parser on arbitrary bytes, on JSON-ish token soup and on structured
 //! requests with wild values, and the zigzag geometry on arbitrary vertex lists.
 //! None may panic; the geometry must stay finite or `INFINITY` and terminate.

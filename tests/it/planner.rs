@@ -1,4 +1,4 @@
-//! The whole pipeline on flat and mountainous terrain (issue 2).
+//! The whole pipeline on flat and mountainous terrain.
 
 use fm2cover::control::Control;
 use fm2cover::fm2::Fm2Error;

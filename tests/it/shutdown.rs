@@ -1,4 +1,4 @@
-//! SIGTERM to the real binary mid-job (issue 6): readiness turns 503 at once, new
+//! SIGTERM to the real binary mid-job: readiness turns 503 at once, new
 //! plans are refused, the running job finishes within the grace period (or is
 //! cancelled when the grace period is shorter), and the process exits 0; a
 //! connection that never finishes its request does not keep it alive past the
