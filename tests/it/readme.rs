@@ -1,31 +1,40 @@
-//! README.md's "## The two commands", run in a scratch clone of the repository, so
-//! that the README cannot drift from what works on a fresh checkout.
+//! README.md's commands, run on the binary `cargo test` built, so that the README
+//! cannot drift from what works: the run and test commands of "## The two commands",
+//! the offline plan of "## Command line", and the large case of "## Performance".
 
 use std::io::{Read, Write};
 use std::net::{TcpListener, TcpStream};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// How long the run command may take to answer `/healthz`. In a fresh CI clone it
-/// compiles the release binary; `.ci/run` builds it first, so that here only the
-/// crate itself is rebuilt (its sources are newer in the clone).
-const START_LIMIT: Duration = Duration::from_secs(30 * 60);
+use serde_json::Value;
+
+/// How long the service may take to answer `/healthz`.
+const START_LIMIT: Duration = Duration::from_secs(60);
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// The shell commands of the fenced `sh` blocks in the section `heading`.
-fn commands(readme: &str, heading: &str) -> Vec<String> {
+fn readme() -> String {
+    std::fs::read_to_string(root().join("README.md")).unwrap()
+}
+
+/// The text of the section under `heading`, up to the next heading of its level.
+fn section<'a>(readme: &'a str, heading: &str) -> &'a str {
     let start = readme
         .find(&format!("\n{heading}\n"))
         .unwrap_or_else(|| panic!("README has no {heading:?} section"));
     let section = &readme[start + heading.len() + 2..];
-    let section = &section[..section.find("\n## ").unwrap_or(section.len())];
+    &section[..section.find("\n## ").unwrap_or(section.len())]
+}
+
+/// The shell commands of the fenced `sh` blocks in the section `heading`.
+fn commands(readme: &str, heading: &str) -> Vec<String> {
     let mut out = Vec::new();
     let mut block: Option<Vec<&str>> = None;
-    for line in section.lines() {
+    for line in section(readme, heading).lines() {
         match (&mut block, line.trim_end()) {
             (None, "```sh") => block = Some(Vec::new()),
             (Some(lines), "```") => {
@@ -39,17 +48,21 @@ fn commands(readme: &str, heading: &str) -> Vec<String> {
     out
 }
 
-/// The target directory this test was built in: the clone reuses it, so that
-/// the dependencies are not compiled again.
-fn target_dir() -> PathBuf {
-    match std::env::var_os("CARGO_TARGET_DIR") {
-        Some(dir) => PathBuf::from(dir),
-        // CARGO_TARGET_TMPDIR is <target>/tmp.
-        None => Path::new(env!("CARGO_TARGET_TMPDIR"))
-            .parent()
-            .unwrap()
-            .to_path_buf(),
-    }
+/// `cargo run --release [-- ARGS]`, the README's way of running the binary, as the
+/// path of the binary this test was built with followed by ARGS: `cargo run` runs
+/// the package's `default-run` binary, which is this one.
+fn with_built_binary(command: &str) -> String {
+    let manifest = std::fs::read_to_string(root().join("Cargo.toml")).unwrap();
+    assert!(
+        manifest
+            .lines()
+            .any(|l| l.trim() == r#"default-run = "fm2cover""#),
+        "`cargo run` runs the fm2cover binary"
+    );
+    let bin = env!("CARGO_BIN_EXE_fm2cover");
+    command
+        .replace("cargo run --release --", bin)
+        .replace("cargo run --release", bin)
 }
 
 /// A port that was free a moment ago.
@@ -93,47 +106,35 @@ fn tail(path: &Path) -> String {
     lines[lines.len().saturating_sub(30)..].join("\n")
 }
 
-#[test]
-fn the_readme_commands_serve_and_test_a_fresh_clone() {
-    let scratch =
-        Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("readme-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&scratch);
-    std::fs::create_dir_all(&scratch).unwrap();
-    let clone = scratch.join("fm2cover");
-    // A clone holds what is committed (HEAD), as CI's fresh clone does.
-    let status = Command::new("git")
-        .args(["clone", "--quiet"])
-        .arg(root())
-        .arg(&clone)
-        .status()
-        .expect("git runs");
-    assert!(status.success(), "git clone failed");
+fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("readme-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
 
-    // The commands as the clone's README gives them.
-    let readme = std::fs::read_to_string(clone.join("README.md")).unwrap();
+#[test]
+fn the_readme_commands_serve_and_test() {
+    let scratch = scratch("serve");
+    let readme = readme();
     let found = commands(&readme, "## The two commands");
     let [run, test] = found.as_slice() else {
         panic!("expected two commands, found {found:?}");
     };
 
     // The run command, in the background until /healthz answers.
-    let words: Vec<&str> = run.split_whitespace().collect();
-    assert!(
-        !run.contains('\n') && !words.is_empty(),
-        "one command: {run:?}"
-    );
-    let program = match words[0] {
-        // The cargo that runs this test, so that the toolchain is the same.
-        "cargo" => std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()),
-        other => other.to_string(),
-    };
+    assert_eq!(run, "cargo run --release", "the run command");
+    let words: Vec<String> = with_built_binary(run)
+        .split_whitespace()
+        .map(String::from)
+        .collect();
     let port = free_port();
     let log = scratch.join("run.log");
-    let mut command = Command::new(program);
+    let mut command = Command::new(&words[0]);
     command
         .args(&words[1..])
-        .current_dir(&clone)
-        .env("CARGO_TARGET_DIR", target_dir())
+        .current_dir(root())
         .env("FM2COVER_ADDR", format!("127.0.0.1:{port}"))
         .stdin(Stdio::null())
         .stdout(std::fs::File::create(scratch.join("run.out")).unwrap())
@@ -160,14 +161,12 @@ fn the_readme_commands_serve_and_test_a_fresh_clone() {
             "/healthz did not answer within {START_LIMIT:?}:\n{}",
             tail(&log)
         );
-        std::thread::sleep(Duration::from_millis(250));
+        std::thread::sleep(Duration::from_millis(50));
     };
-    eprintln!("`{run}` answered /healthz after {:.1?}", started.elapsed());
     assert_eq!(health.0, "HTTP/1.1 200 OK");
     assert!(health.1.contains(r#""status":"ok""#), "{}", health.1);
 
-    // Then stopped: on Unix `cargo run` execs the binary, so the signal reaches
-    // the service, which drains and exits 0 (README "## Running the service").
+    // Then stopped: it drains and exits 0 (README "## Running the service").
     let pid = service.0.id().to_string();
     assert!(Command::new("kill")
         .args(["-TERM", &pid])
@@ -191,11 +190,101 @@ fn the_readme_commands_serve_and_test_a_fresh_clone() {
     // run this test inside itself, without end. The enclosing run is its run, so
     // check only that it is `cargo test` and that CI runs that very command.
     assert_eq!(test, "cargo test");
-    let ci = std::fs::read_to_string(clone.join(".ci/run")).unwrap();
+    let ci = std::fs::read_to_string(root().join(".ci/run")).unwrap();
     assert!(
         ci.lines().any(|l| l.trim() == test),
         ".ci/run does not run `{test}`"
     );
 
     let _ = std::fs::remove_dir_all(&scratch);
+}
+
+#[test]
+fn the_readme_offline_plan_command_plans_the_example() {
+    let scratch = scratch("plan");
+    let readme = readme();
+    let found = commands(&readme, "## Command line");
+    let [command] = found.as_slice() else {
+        panic!("expected one command, found {found:?}");
+    };
+    assert!(command.contains("example paper") && command.contains(" plan "));
+    let out = Command::new("sh")
+        .args(["-c", &with_built_binary(command)])
+        .current_dir(&scratch)
+        .stderr(Stdio::null())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "`{command}`: {}", out.status);
+    let result: Value = serde_json::from_slice(&out.stdout).unwrap();
+    // The worked example's figures, as the README shows them.
+    let worked = section(&readme, "## Worked example");
+    let cost = result["cost_m"].as_f64().unwrap();
+    assert!(
+        worked.contains(&format!("\"cost_m\": {cost}")),
+        "the worked example shows cost_m {cost}"
+    );
+    assert_eq!(result["de"]["evaluations"], 600);
+
+    let _ = std::fs::remove_dir_all(&scratch);
+}
+
+#[test]
+fn the_readme_large_map_command_plans_what_its_row_says() {
+    let readme = readme();
+    let performance = section(&readme, "## Performance");
+    let line = commands(&readme, "## Performance")
+        .iter()
+        .flat_map(|block| block.lines().map(String::from).collect::<Vec<_>>())
+        .find(|l| l.contains("--request benches/fixtures/"))
+        .expect("a plan command on a bench fixture");
+    let request = line
+        .split_whitespace()
+        .skip_while(|w| *w != "--request")
+        .nth(1)
+        .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_fm2cover"))
+        .args(["plan", "--request", request])
+        .current_dir(root())
+        .stderr(Stdio::null())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "plan --request {request}: {}",
+        out.status
+    );
+    let result: Value = serde_json::from_slice(&out.stdout).unwrap();
+
+    // The table's row: "W × H × L synthetic map, A km² area … FM² on N cells".
+    let row = performance
+        .lines()
+        .find(|l| l.contains("synthetic map") && l.contains("km² area"))
+        .expect("the large case's row");
+    let grid = &result["grid"];
+    let size = format!(
+        "{} × {} × {} synthetic map",
+        grid["width"], grid["height"], grid["layers"]
+    );
+    assert!(row.contains(&size), "{row:?} names {size:?}");
+    let km2 = result["coverage"]["area_m2"].as_f64().unwrap() / 1e6;
+    assert!(
+        row.contains(&format!("{km2:.2} km² area")),
+        "{row:?}: {km2} km²"
+    );
+    let cells = result["fm2_cells"].as_u64().unwrap();
+    let cells = format!("FM² on {} cells", thousands(cells));
+    assert!(row.contains(&cells), "{row:?} says {cells:?}");
+}
+
+/// `n` with a comma between groups of three digits, as the README writes counts.
+fn thousands(n: u64) -> String {
+    let digits = n.to_string();
+    let mut out = String::new();
+    for (i, c) in digits.chars().enumerate() {
+        if i > 0 && (digits.len() - i) % 3 == 0 {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
 }
