@@ -9,7 +9,8 @@ pub mod window;
 
 pub use corridor::corridor_mask;
 pub use planner::{
-    flight_point, plan_path, solve_between, Fm2Error, Fm2Path, Fm2Settings, Fm2Timings,
+    check_window_size, flight_point, plan_path, solve_between, Fm2Error, Fm2Path, Fm2Settings,
+    Fm2Timings,
 };
 pub use velocity::{flight_level_speeds, velocity_2d};
 pub use window::Window;

@@ -59,7 +59,8 @@ pub enum Fm2Error {
     /// The corridor's window is larger than the deployment allows.
     #[error("the corridor's box needs {cells} cells, more than the limit of {limit}: split the area or use coarser cells")]
     TooLarge {
-        /// Cells needed.
+        /// Cells needed (at least: refused before the corridor is built, the fewest
+        /// cells its window can hold).
         cells: u64,
         /// The limit.
         limit: u64,
@@ -109,6 +110,26 @@ pub struct Fm2Path {
     pub window_cells: usize,
     /// Step timings.
     pub timings: Fm2Timings,
+}
+
+/// The columns of the corridor's box around `polyline`, once the fewest cells its
+/// window can hold ([`Window::cells_at_least`]) are known to be within
+/// `s.max_cells`: a window too large is refused from the polyline's bounding box
+/// alone, before the corridor is rasterised or anything is allocated for it.
+pub fn check_window_size(
+    map: &Map,
+    polyline: &[[f64; 2]],
+    s: &Fm2Settings,
+) -> Result<Window, Fm2Error> {
+    let columns = Window::around(map, polyline, s.corridor_radius_m + map.cell_size());
+    let cells = columns.cells_at_least(map, polyline, s.flight_level_m);
+    if cells > s.max_cells {
+        return Err(Fm2Error::TooLarge {
+            cells,
+            limit: s.max_cells,
+        });
+    }
+    Ok(columns)
 }
 
 /// Plan the FM² path along `zigzag` (the flown polyline, bands and sampled arcs).
@@ -162,7 +183,7 @@ pub fn solve_between(
     let t = Instant::now();
     control.report(Stage::Velocity, 0.0);
     // Work on the corridor's box only: everything outside it is blocked anyway.
-    let columns = Window::around(map, zigzag, s.corridor_radius_m + c);
+    let columns = check_window_size(map, zigzag, s)?;
     let (wx, wy) = (columns.shape.nx, columns.shape.ny);
     let mask = corridor_mask(
         wx,

@@ -70,6 +70,28 @@ impl Window {
         }
     }
 
+    /// The fewest cells the window [`with_layers_for`](Self::with_layers_for) can
+    /// leave over these columns for a corridor around `polyline`, without building
+    /// the corridor: every vertex's column lies in the corridor (its centre is
+    /// within a cell's half diagonal of the vertex, and the radius is at least a
+    /// cell), so the layers those columns need are a lower bound of the layers kept.
+    /// Linear in the vertices; FM²'s own check after the corridor is never lower.
+    pub fn cells_at_least(&self, map: &Map, polyline: &[[f64; 2]], level_m: f64) -> u64 {
+        let c = map.cell_size();
+        let (mut lo, mut hi) = (map.layers(), 0);
+        for p in polyline {
+            let column = |v: f64, n: usize| ((v / c).floor().max(0.0) as usize).min(n - 1);
+            let (i, j) = (column(p[0], map.width()), column(p[1], map.height()));
+            lo = lo.min(map.blocked_layers(i, j));
+            if let Some(k) = map.flight_layer(i, j, level_m) {
+                hi = hi.max(k);
+            }
+        }
+        let top = (hi + 1 + HEADROOM_LAYERS).min(map.layers());
+        let layers = top.saturating_sub(lo).max(1);
+        (self.shape.nx as u64) * (self.shape.ny as u64) * layers as u64
+    }
+
     /// The map's cell (i, j, k) as a window index, if inside.
     pub fn index(&self, cell: (usize, usize, usize)) -> Option<usize> {
         let (i, j, k) = cell;
@@ -157,6 +179,16 @@ mod tests {
                 assert!(mask[(i - win.i0) + w * (j - win.j0)]);
             }
         }
+        // The cheap lower bound never exceeds the window built from the corridor.
+        let least = cols.cells_at_least(&map, &line, 10.0);
+        assert!(
+            least <= win.shape.len() as u64 && least > 0,
+            "{least} {win:?}"
+        );
+        assert!(
+            least >= (w * h) as u64,
+            "at least one layer over the columns"
+        );
         // Metres round-trip through window grid units.
         let p = [512.5, 301.25, 120.0];
         let back = win.to_metres(&map, win.to_grid(&map, p));

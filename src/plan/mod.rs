@@ -74,6 +74,8 @@ pub fn plan(
     let p = &mission.params;
     let map = &mission.map;
     let settings = fm2_settings(p, limits);
+    // Refuse a corridor too large for FM² from the zigzag's box, before any FM² work.
+    fm2::check_window_size(map, &zz.zigzag, &settings)?;
     let t = Instant::now();
     let path = fm2::plan_path(map, &zz.zigzag, &settings, control)?;
     let fm2_ms = elapsed_ms(t);
@@ -262,6 +264,63 @@ fn circular_mean_deg(angles: impl Iterator<Item = f64>, lo: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::circular_mean_deg;
+    use super::*;
+    use crate::fm2::Fm2Error;
+    use crate::optimize::DeSettings;
+    use crate::request::AreaPolygon;
+    use crate::terrain::Map;
+    use std::time::Duration;
+
+    /// A corridor over the FM² cell limit is refused from the zigzag's box right
+    /// after DE, without rasterising the corridor: diagonal bands on a large grid
+    /// would otherwise cost a scan of most of the map per band first.
+    #[test]
+    fn a_corridor_too_large_for_fm2_is_refused_right_after_de() {
+        let n = 1500;
+        let map = Map::new(n, n, 20, 1.0, 0.0, vec![0.0; n * n]).unwrap();
+        let area = AreaPolygon::parse(
+            &[
+                [50.0, 50.0],
+                [1450.0, 50.0],
+                [1450.0, 1450.0],
+                [50.0, 1450.0],
+            ],
+            "/area/polygon",
+            100,
+        )
+        .unwrap();
+        let params = Params {
+            band_spacing_m: 10.0,
+            flight_level_m: 5.0,
+            p1: 0.5,
+            p2: 1.3,
+            corridor_radius_m: 2.5,
+            w_max: 0.5,
+            angle_range_deg: [44.0, 46.0],
+            de: DeSettings {
+                population: 8,
+                generations: 2,
+                ..DeSettings::default()
+            },
+            waypoint_tolerance_m: 0.25,
+        };
+        let mission = Mission { map, area, params };
+        let limits = Limits {
+            max_fm2_cells: 1_000_000,
+            ..Limits::default()
+        };
+        let t = Instant::now();
+        let err = plan(&mission, &limits, &Control::new()).unwrap_err();
+        let took = t.elapsed();
+        match err {
+            PlanError::Infeasible(Infeasible::Fm2(Fm2Error::TooLarge { cells, limit })) => {
+                assert_eq!(limit, 1_000_000);
+                assert!(cells > 1400 * 1400 * 5, "{cells}");
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(took < Duration::from_secs(2), "refused after {took:?}");
+    }
 
     #[test]
     fn circular_mean_wraps_around_north() {

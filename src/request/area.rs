@@ -3,12 +3,13 @@
 
 use crate::terrain::GeoOrigin;
 
+use super::limits::MAX_COORDINATE_M;
 use super::ring::{self_intersection, signed_area};
 use super::wire::AreaSpec;
 use super::FieldError;
 
-/// A simple polygon in the local frame, checked: ≥ 3 distinct vertices, finite,
-/// no self-intersection, non-zero area, no closing duplicate.
+/// A simple polygon in the local frame, checked: ≥ 3 distinct vertices, finite and
+/// within ±[`MAX_COORDINATE_M`], no self-intersection, non-zero area, no closing duplicate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AreaPolygon(Vec<[f64; 2]>);
 
@@ -38,13 +39,32 @@ impl AreaPolygon {
                 "coordinates must be finite numbers",
             ));
         }
+        if let Some(n) = ring
+            .iter()
+            .position(|p| p[0].abs() > MAX_COORDINATE_M || p[1].abs() > MAX_COORDINATE_M)
+        {
+            let p = ring[n];
+            return Err(FieldError::new(
+                format!("{pointer}/{n}"),
+                format!(
+                    "vertex ({:e}, {:e}) is out of range: coordinates must be within ±{MAX_COORDINATE_M:e} m",
+                    p[0], p[1]
+                ),
+            ));
+        }
         if ring.len() > 1 && ring.first() == ring.last() {
             ring.pop();
         }
         if ring.len() < 3 {
+            let mut distinct = ring.clone();
+            distinct.dedup();
             return Err(FieldError::new(
                 pointer,
-                format!("a polygon needs at least 3 vertices, got {}", ring.len()),
+                format!(
+                    "a polygon needs at least 3 distinct vertices, got {} ({} given)",
+                    distinct.len(),
+                    points.len()
+                ),
             ));
         }
         let n = ring.len();

@@ -79,6 +79,32 @@ pub(super) fn height_ok(z: f64) -> bool {
     z.is_finite() && z.abs() <= MAX_HEIGHT_M
 }
 
+/// Area coordinates (m, in the local frame) lie within ±this: beyond the widest map
+/// the default limits allow (half of [`DEFAULT_MAX_COLUMNS`] cells of 10 km along
+/// one axis, 2.1 × 10¹⁰ m), so a vertex out of it lies off every map. It is refused
+/// before any geometry is done on it (products of such coordinates overflow the
+/// area and intersection tests).
+pub const MAX_COORDINATE_M: f64 = 1e11;
+
+/// Largest exponent p1 or p2 of the velocity map: each lies in (0, 10]. The paper
+/// uses 0.5 and 1.3; beyond 10 the speeds w^p underflow towards the speed floor
+/// everywhere but at the corridor's centre, and the map says nothing more.
+pub const MAX_EXPONENT: f64 = 10.0;
+
+/// Largest speed of the velocity map: `w_max` lies in (0, 1] (W is a normalised
+/// speed).
+pub const MAX_W_MAX: f64 = 1.0;
+
+/// The waypoint tolerance lies in [0, max(flight level, this many cells)]: a
+/// simplified mission may stray from the path by no more than it flies above the
+/// ground, or than a few cells of the grid the path was planned on.
+pub const MAX_WAYPOINT_TOLERANCE_CELLS: f64 = 4.0;
+
+/// The largest waypoint tolerance (m) for `flight_level_m` over cells of `cell_m`.
+pub fn max_waypoint_tolerance_m(flight_level_m: f64, cell_m: f64) -> f64 {
+    flight_level_m.max(MAX_WAYPOINT_TOLERANCE_CELLS * cell_m)
+}
+
 /// Band spacing D, the camera's footprint width (m).
 pub const DEFAULT_BAND_SPACING_M: f64 = 80.0;
 /// Flight level L_w above the ground (m).
@@ -114,6 +140,12 @@ mod tests {
         assert!(doc.contains(&text), "{field}: {doc:?} should say {text:?}");
     }
 
+    #[test]
+    fn every_map_the_default_limits_allow_lies_within_the_coordinate_range() {
+        let widest = (DEFAULT_MAX_COLUMNS / MIN_CELLS_PER_AXIS) as f64 * CELL_SIZE_M.end();
+        assert!(widest < MAX_COORDINATE_M, "{widest}");
+    }
+
     /// The wire types' documentation (and so the OpenAPI document) states the
     /// defaults in words: it must say what the constants are.
     #[test]
@@ -132,6 +164,14 @@ mod tests {
         says(&params, "p1", format!("default {DEFAULT_P1}"));
         says(&params, "p2", format!("default {DEFAULT_P2}"));
         says(&params, "w_max", format!("default {DEFAULT_W_MAX}"));
+        says(&params, "p1", format!("in (0, {MAX_EXPONENT}]"));
+        says(&params, "p2", format!("in (0, {MAX_EXPONENT}]"));
+        says(&params, "w_max", format!("in (0, {MAX_W_MAX}]"));
+        says(
+            &params,
+            "waypoint_tolerance_m",
+            format!("the larger of the flight level and {MAX_WAYPOINT_TOLERANCE_CELLS} cells"),
+        );
         let [lo, hi] = DEFAULT_ANGLE_RANGE_DEG;
         says(&params, "angle_range_deg", format!("default [{lo}, {hi}]"));
         says(&params, "corridor_radius_m", "default D/4".into());

@@ -234,6 +234,45 @@ mod tests {
     }
 
     #[test]
+    fn values_past_their_documented_bounds_are_refused_and_the_bounds_themselves_pass() {
+        let message_of = |f: &dyn Fn(&mut serde_json::Value)| {
+            let mut v = flat();
+            f(&mut v);
+            let e = errors_of(v).remove(0);
+            format!("{}: {}", e.pointer, e.message)
+        };
+        let m = message_of(&|v| v["area"]["polygon"] = serde_json::json!([[40, 40]; 3]));
+        assert!(
+            m.contains(
+                "/area/polygon: a polygon needs at least 3 distinct vertices, got 1 (3 given)"
+            ),
+            "{m}"
+        );
+        let m = message_of(&|v| v["area"]["polygon"][1] = serde_json::json!([1e300, 40]));
+        assert!(
+            m.starts_with("/area/polygon/1: vertex (1e300, 4e1) is out of range"),
+            "{m}"
+        );
+        let m = message_of(&|v| v["params"]["p1"] = serde_json::json!(10.5));
+        assert!(m.starts_with("/params/p1: must be in (0, 10]"), "{m}");
+        let m = message_of(&|v| v["params"]["w_max"] = serde_json::json!(1.01));
+        assert!(m.starts_with("/params/w_max: must be in (0, 1]"), "{m}");
+        let m = message_of(&|v| v["params"]["waypoint_tolerance_m"] = serde_json::json!(40.5));
+        assert!(
+            m.starts_with("/params/waypoint_tolerance_m: 40.5 m is more than"),
+            "{m}"
+        );
+
+        let mut v = flat();
+        v["params"]["p1"] = serde_json::json!(10);
+        v["params"]["p2"] = serde_json::json!(10);
+        v["params"]["w_max"] = serde_json::json!(1);
+        v["params"]["waypoint_tolerance_m"] = serde_json::json!(40);
+        let req: PlanRequest = from_json(&serde_json::to_vec(&v).unwrap()).unwrap();
+        req.parse(&Limits::default()).unwrap();
+    }
+
+    #[test]
     fn every_error_of_a_request_is_reported_at_once() {
         let mut v = flat();
         v["map"]["width"] = serde_json::json!(1);

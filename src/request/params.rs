@@ -5,8 +5,9 @@ use crate::optimize::{DeError, DeSettings, MIN_POPULATION};
 use crate::terrain::Map;
 
 use super::limits::{
-    default_corridor_radius_m, Limits, DEFAULT_ANGLE_RANGE_DEG, DEFAULT_BAND_SPACING_M,
-    DEFAULT_FLIGHT_LEVEL_M, DEFAULT_P1, DEFAULT_P2, DEFAULT_W_MAX,
+    default_corridor_radius_m, max_waypoint_tolerance_m, Limits, DEFAULT_ANGLE_RANGE_DEG,
+    DEFAULT_BAND_SPACING_M, DEFAULT_FLIGHT_LEVEL_M, DEFAULT_P1, DEFAULT_P2, DEFAULT_W_MAX,
+    MAX_EXPONENT, MAX_WAYPOINT_TOLERANCE_CELLS, MAX_W_MAX,
 };
 use super::wire::{DeSpec, ParamsSpec};
 use super::FieldError;
@@ -67,6 +68,14 @@ pub(super) fn parse_params(
     let p1 = positive(spec.p1, DEFAULT_P1, "p1");
     let p2 = positive(spec.p2, DEFAULT_P2, "p2");
     let w_max = positive(spec.w_max, DEFAULT_W_MAX, "w_max");
+    for (v, name) in [(p1, "p1"), (p2, "p2")] {
+        if v.is_finite() && v > MAX_EXPONENT {
+            errors.push(FieldError::new(
+                format!("/params/{name}"),
+                format!("must be in (0, {MAX_EXPONENT}], got {v}"),
+            ));
+        }
+    }
     let radius = positive(
         spec.corridor_radius_m,
         default_corridor_radius_m(d),
@@ -77,7 +86,7 @@ pub(super) fn parse_params(
         check_fm2_values(d, level, radius, w_max, map, errors);
     }
     let angle_range_deg = angle_range(spec.angle_range_deg, errors);
-    let waypoint_tolerance_m = waypoint_tolerance(spec.waypoint_tolerance_m, map, errors);
+    let waypoint_tolerance_m = waypoint_tolerance(spec.waypoint_tolerance_m, map, level, errors);
     let de = de_settings(spec.de.as_ref(), limits, errors);
     if errors.len() > before {
         return None;
@@ -105,10 +114,10 @@ fn check_fm2_values(
     map: Option<&Map>,
     errors: &mut Vec<FieldError>,
 ) {
-    if w_max > 1.0 {
+    if w_max > MAX_W_MAX {
         errors.push(FieldError::new(
             "/params/w_max",
-            format!("must be at most 1, got {w_max}"),
+            format!("must be in (0, {MAX_W_MAX}], got {w_max}"),
         ));
     }
     let Some(map) = map else { return };
@@ -161,11 +170,12 @@ fn angle_range(given: Option<[f64; 2]>, errors: &mut Vec<FieldError>) -> [f64; 2
     range
 }
 
-/// The waypoint tolerance; its default depends on the map's cells, so without a
-/// map only a given one is checked (and `None` comes back).
+/// The waypoint tolerance; its default and its bound depend on the map's cells, so
+/// without a map only a given one is checked, for its sign (and `None` comes back).
 fn waypoint_tolerance(
     given: Option<f64>,
     map: Option<&Map>,
+    level: f64,
     errors: &mut Vec<FieldError>,
 ) -> Option<f64> {
     let tolerance = given
@@ -174,6 +184,19 @@ fn waypoint_tolerance(
         errors.push(FieldError::new(
             "/params/waypoint_tolerance_m",
             format!("must be a non-negative number of metres, got {tolerance}"),
+        ));
+        return Some(tolerance);
+    }
+    let Some(map) = map else {
+        return Some(tolerance);
+    };
+    let most = max_waypoint_tolerance_m(level, map.cell_size());
+    if level.is_finite() && tolerance > most {
+        errors.push(FieldError::new(
+            "/params/waypoint_tolerance_m",
+            format!(
+                "{tolerance} m is more than the larger of the flight level and {MAX_WAYPOINT_TOLERANCE_CELLS} cells ({most} m)"
+            ),
         ));
     }
     Some(tolerance)

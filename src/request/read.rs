@@ -30,8 +30,15 @@ use super::{non_finite, pointer_token, FieldError};
 pub fn from_json<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, ReadError> {
     let mut de = serde_json::Deserializer::from_slice(body);
     let read = serde_path_to_error::deserialize(&mut de).map_err(|e| {
-        let pointer = pointer_of(e.path());
-        (pointer, e.into_inner().to_string())
+        let mut pointer = pointer_of(e.path());
+        let message = e.into_inner().to_string();
+        // serde reports a missing field at the object that lacks it: point at the
+        // field itself, as for every other field error.
+        if let Some(field) = missing_field(&message) {
+            pointer.push('/');
+            pointer.push_str(&pointer_token(field));
+        }
+        (pointer, message)
     });
     // serde_json::from_slice would refuse trailing characters; reading through
     // serde_path_to_error must ask for that check itself.
@@ -119,6 +126,12 @@ pub enum ReadError {
     Type(FieldError),
 }
 
+/// The field named by serde's "missing field `name`" message, if it is one.
+fn missing_field(message: &str) -> Option<&str> {
+    let rest = message.strip_prefix("missing field `")?;
+    rest.split_once('`').map(|(name, _)| name)
+}
+
 fn pointer_of(path: &serde_path_to_error::Path) -> String {
     use serde_path_to_error::Segment;
     let mut out = String::new();
@@ -167,5 +180,26 @@ mod tests {
             from_json::<PlanRequest>(b"{\"map\": "),
             Err(ReadError::Syntax(_))
         ));
+    }
+
+    #[test]
+    fn a_missing_field_is_pointed_at_itself() {
+        let mut v = flat();
+        v.as_object_mut().unwrap().remove("map");
+        match read_request(&serde_json::to_vec(&v).unwrap()) {
+            Err(ReadError::Type(e)) => {
+                assert_eq!(e.pointer, "/map");
+                assert!(e.message.contains("missing field `map`"), "{}", e.message);
+            }
+            other => panic!("{other:?}"),
+        }
+        let mut v = flat();
+        v["map"]["origin"] = serde_json::json!({"lon": 3.0});
+        match read_request(&serde_json::to_vec(&v).unwrap()) {
+            Err(ReadError::Type(e)) => assert_eq!(e.pointer, "/map/origin/lat"),
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(missing_field("missing field `a~b` at line 1"), Some("a~b"));
+        assert_eq!(missing_field("unknown field `a`"), None);
     }
 }

@@ -97,16 +97,16 @@ pub struct ParamsSpec {
     /// Flight level L_w above the ground (default 10 m).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub flight_level_m: Option<f64>,
-    /// Exponent on the flight layer (default 0.5).
+    /// Exponent on the flight layer, in (0, 10] (default 0.5).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub p1: Option<f64>,
-    /// Exponent elsewhere (default 1.3).
+    /// Exponent elsewhere, in (0, 10] (default 1.3).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub p2: Option<f64>,
     /// Half width of the corridor W0 around the zigzag (default D/4; below D/2 minus a cell).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub corridor_radius_m: Option<f64>,
-    /// Largest speed of the velocity map W (default 0.5).
+    /// Largest speed of the velocity map W, in (0, 1] (default 0.5).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub w_max: Option<f64>,
     /// Range of α in degrees (default [0, 360]).
@@ -119,8 +119,8 @@ pub struct ParamsSpec {
         deserialize_with = "object::optional_object"
     )]
     pub de: Option<DeSpec>,
-    /// Tolerance of the waypoint simplification for mission files (default a
-    /// quarter of a cell).
+    /// Tolerance of the waypoint simplification for mission files, in metres from 0
+    /// to the larger of the flight level and 4 cells (default a quarter of a cell).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub waypoint_tolerance_m: Option<f64>,
 }

@@ -8,11 +8,17 @@
 
 use geographiclib_rs::{DirectGeodesic, Geodesic, InverseGeodesic};
 
+/// The origin's latitude lies strictly within ±this (degrees); the schema of
+/// [`GeoOrigin::lat`] says the same.
+pub const MAX_ABS_LATITUDE_DEG: f64 = 89.9;
+
 /// WGS84 position of the map's south-west corner (x = 0, y = 0).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct GeoOrigin {
-    /// Latitude in degrees, −90 … 90 (north positive).
+    /// Latitude in degrees, strictly between −89.9 and 89.9 (north positive; the
+    /// poles, where east and north are undefined, are excluded).
+    #[schema(exclusive_minimum = -89.9, exclusive_maximum = 89.9)]
     pub lat: f64,
     /// Longitude in degrees, −180 … 180 (east positive).
     pub lon: f64,
@@ -24,7 +30,7 @@ impl GeoOrigin {
     pub fn is_valid(&self) -> bool {
         self.lat.is_finite()
             && self.lon.is_finite()
-            && self.lat.abs() < 89.9
+            && self.lat.abs() < MAX_ABS_LATITUDE_DEG
             && self.lon.abs() <= 180.0
     }
 
@@ -62,6 +68,18 @@ fn normalise_lon(lon: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The OpenAPI schema of the latitude states the range `is_valid` checks.
+    #[test]
+    fn the_latitude_schema_is_the_range_checked() {
+        use utoipa::PartialSchema;
+        let schema = serde_json::to_value(GeoOrigin::schema()).unwrap();
+        let lat = &schema["properties"]["lat"];
+        assert_eq!(lat["exclusiveMaximum"], MAX_ABS_LATITUDE_DEG, "{lat}");
+        assert_eq!(lat["exclusiveMinimum"], -MAX_ABS_LATITUDE_DEG, "{lat}");
+        let at = |lat| GeoOrigin { lat, lon: 0.0 }.is_valid();
+        assert!(at(89.89) && at(-89.89) && !at(MAX_ABS_LATITUDE_DEG) && !at(-90.0));
+    }
 
     /// An independent check: the local tangent plane (east, north) through ECEF, whose
     /// horizontal error against the azimuthal equidistant projection is below a few

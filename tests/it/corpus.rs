@@ -336,7 +336,26 @@ fn cases() -> Vec<Case> {
             "triangle closed on itself (2 distinct points)",
             polygon(json!([[40, 40], [160, 40], [40, 40]])),
             "/area/polygon",
-        ),
+        )
+        .saying("at least 3 distinct vertices, got 2 (3 given)"),
+        invalid(
+            "three equal vertices",
+            polygon(json!([[40, 40], [40, 40], [40, 40]])),
+            "/area/polygon",
+        )
+        .saying("at least 3 distinct vertices, got 1 (3 given)"),
+        invalid(
+            "a vertex at 1e300",
+            polygon(json!([[40, 40], [160, 40], [1e300, 1e300], [40, 110]])),
+            "/area/polygon/2",
+        )
+        .saying("is out of range"),
+        invalid(
+            "a vertex at -1e300 closing the ring",
+            polygon(json!([[-1e300, 40], [160, 40], [160, 110], [-1e300, 40]])),
+            "/area/polygon/0",
+        )
+        .saying("is out of range"),
         invalid(
             "repeated point",
             polygon(json!([
@@ -402,6 +421,35 @@ fn cases() -> Vec<Case> {
             with(|v| v["map"]["origin"] = json!({"lat": 95.0, "lon": 0.0})),
             "/map/origin",
         ),
+        invalid(
+            "origin at latitude 89.95 (past the documented ±89.9)",
+            with(|v| v["map"]["origin"] = json!({"lat": 89.95, "lon": 0.0})),
+            "/map/origin",
+        )
+        .saying("±89.9"),
+        // Missing required fields are pointed at themselves.
+        invalid(
+            "no map",
+            with(|v| {
+                v.as_object_mut().unwrap().remove("map");
+            }),
+            "/map",
+        )
+        .saying("missing field `map`"),
+        invalid(
+            "no area",
+            with(|v| {
+                v.as_object_mut().unwrap().remove("area");
+            }),
+            "/area",
+        )
+        .saying("missing field `area`"),
+        invalid(
+            "an origin without lat",
+            with(|v| v["map"]["origin"] = json!({"lon": 0.0})),
+            "/map/origin/lat",
+        )
+        .saying("missing field `lat`"),
         // Parameters.
         invalid(
             "band spacing 0",
@@ -447,6 +495,30 @@ fn cases() -> Vec<Case> {
             "w_max over 1",
             with(|v| v["params"]["w_max"] = json!(2)),
             "/params/w_max",
+        )
+        .saying("must be in (0, 1]"),
+        invalid(
+            "p1 over 10",
+            with(|v| v["params"]["p1"] = json!(11)),
+            "/params/p1",
+        )
+        .saying("must be in (0, 10]"),
+        invalid(
+            "p2 at 1e6",
+            with(|v| v["params"]["p2"] = json!(1e6)),
+            "/params/p2",
+        )
+        .saying("must be in (0, 10]"),
+        invalid(
+            "waypoint tolerance of a kilometre",
+            with(|v| v["params"]["waypoint_tolerance_m"] = json!(1000)),
+            "/params/waypoint_tolerance_m",
+        )
+        .saying("more than the larger of the flight level and 4 cells (40 m)"),
+        invalid(
+            "negative waypoint tolerance",
+            with(|v| v["params"]["waypoint_tolerance_m"] = json!(-1)),
+            "/params/waypoint_tolerance_m",
         ),
         invalid(
             "population 3",
