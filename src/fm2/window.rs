@@ -72,15 +72,19 @@ impl Window {
 
     /// The fewest cells the window [`with_layers_for`](Self::with_layers_for) can
     /// leave over these columns for a corridor around `polyline`, without building
-    /// the corridor: every vertex's column lies in the corridor (its centre is
+    /// the corridor: every vertex's column on the map lies in the corridor (its centre is
     /// within a cell's half diagonal of the vertex, and the radius is at least a
     /// cell), so the layers those columns need are a lower bound of the layers kept.
     /// Linear in the vertices; FM²'s own check after the corridor is never lower.
     pub fn cells_at_least(&self, map: &Map, polyline: &[[f64; 2]], level_m: f64) -> u64 {
         let c = map.cell_size();
+        let [ex, ey] = map.extent();
         let (mut lo, mut hi) = (map.layers(), 0);
-        for p in polyline {
-            let column = |v: f64, n: usize| ((v / c).floor().max(0.0) as usize).min(n - 1);
+        let inside = polyline
+            .iter()
+            .filter(|p| (0.0..ex).contains(&p[0]) && (0.0..ey).contains(&p[1]));
+        for p in inside {
+            let column = |v: f64, n: usize| ((v / c) as usize).min(n - 1);
             let (i, j) = (column(p[0], map.width()), column(p[1], map.height()));
             lo = lo.min(map.blocked_layers(i, j));
             if let Some(k) = map.flight_layer(i, j, level_m) {

@@ -74,8 +74,6 @@ pub fn plan(
     let p = &mission.params;
     let map = &mission.map;
     let settings = fm2_settings(p, limits);
-    // Refuse a corridor too large for FM² from the zigzag's box, before any FM² work.
-    fm2::check_window_size(map, &zz.zigzag, &settings)?;
     let t = Instant::now();
     let path = fm2::plan_path(map, &zz.zigzag, &settings, control)?;
     let fm2_ms = elapsed_ms(t);
@@ -272,7 +270,8 @@ mod tests {
     use std::time::Duration;
 
     /// A corridor over the FM² cell limit is refused from the zigzag's box right
-    /// after DE, without rasterising the corridor: diagonal bands on a large grid
+    /// after DE ([`fm2::check_window_size`], FM²'s first step once the start and goal
+    /// are known free), without rasterising the corridor: diagonal bands on a large grid
     /// would otherwise cost a scan of most of the map per band first.
     #[test]
     fn a_corridor_too_large_for_fm2_is_refused_right_after_de() {

@@ -47,8 +47,9 @@ impl AreaPolygon {
             return Err(FieldError::new(
                 format!("{pointer}/{n}"),
                 format!(
-                    "vertex ({:e}, {:e}) is out of range: coordinates must be within ±{MAX_COORDINATE_M:e} m",
-                    p[0], p[1]
+                    "vertex ({}, {}) is out of range: coordinates must be within ±{MAX_COORDINATE_M:e} m",
+                    short(p[0]),
+                    short(p[1])
                 ),
             ));
         }
@@ -103,6 +104,16 @@ impl AreaPolygon {
     /// Unsigned area in m².
     pub fn area(&self) -> f64 {
         signed_area(&self.0).abs()
+    }
+}
+
+/// A coordinate in few characters: plain when ordinary, in scientific notation
+/// when huge (1e300 written out is 301 digits).
+fn short(v: f64) -> String {
+    if v.abs() < 1e7 {
+        v.to_string()
+    } else {
+        format!("{v:e}")
     }
 }
 

@@ -241,7 +241,9 @@ mod tests {
             let e = errors_of(v).remove(0);
             format!("{}: {}", e.pointer, e.message)
         };
-        let m = message_of(&|v| v["area"]["polygon"] = serde_json::json!([[40, 40]; 3]));
+        let m = message_of(&|v| {
+            v["area"]["polygon"] = serde_json::json!([[40, 40], [40, 40], [40, 40]])
+        });
         assert!(
             m.contains(
                 "/area/polygon: a polygon needs at least 3 distinct vertices, got 1 (3 given)"
@@ -250,7 +252,7 @@ mod tests {
         );
         let m = message_of(&|v| v["area"]["polygon"][1] = serde_json::json!([1e300, 40]));
         assert!(
-            m.starts_with("/area/polygon/1: vertex (1e300, 4e1) is out of range"),
+            m.starts_with("/area/polygon/1: vertex (1e300, 40) is out of range"),
             "{m}"
         );
         let m = message_of(&|v| v["params"]["p1"] = serde_json::json!(10.5));

@@ -68,6 +68,11 @@ pub(super) fn parse_params(
     let p1 = positive(spec.p1, DEFAULT_P1, "p1");
     let p2 = positive(spec.p2, DEFAULT_P2, "p2");
     let w_max = positive(spec.w_max, DEFAULT_W_MAX, "w_max");
+    let radius = positive(
+        spec.corridor_radius_m,
+        default_corridor_radius_m(d),
+        "corridor_radius_m",
+    );
     for (v, name) in [(p1, "p1"), (p2, "p2")] {
         if v.is_finite() && v > MAX_EXPONENT {
             errors.push(FieldError::new(
@@ -76,11 +81,6 @@ pub(super) fn parse_params(
             ));
         }
     }
-    let radius = positive(
-        spec.corridor_radius_m,
-        default_corridor_radius_m(d),
-        "corridor_radius_m",
-    );
     // The checks between values mean something only once each value does.
     if errors.len() == before {
         check_fm2_values(d, level, radius, w_max, map, errors);
