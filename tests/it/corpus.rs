@@ -437,7 +437,7 @@ fn cases() -> Vec<Case> {
         )
         .saying("missing field `map`"),
         invalid(
-            "no area",
+            "no area (pointed at itself)",
             with(|v| {
                 v.as_object_mut().unwrap().remove("area");
             }),
@@ -621,7 +621,7 @@ fn cases() -> Vec<Case> {
             with(|v| {
                 v.as_object_mut().unwrap().remove("area");
             }),
-            "",
+            "/area",
         ),
         invalid("null body", Body::Text("null".into()), ""),
         invalid("an array body", Body::Text("[1, 2, 3]".into()), ""),
