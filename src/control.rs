@@ -5,9 +5,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 /// A stage of the pipeline, as reported in progress.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, utoipa::ToSchema,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Stage {
     /// Checking the request and building the map.

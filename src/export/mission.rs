@@ -9,7 +9,6 @@
 //! the relative frame is the safe choice: it only uses height differences.
 
 use serde::{Deserialize, Serialize};
-use utoipa::ToSchema;
 
 use super::waypoints::Waypoints;
 use super::ExportError;
@@ -20,7 +19,7 @@ use crate::terrain::GeoOrigin;
 pub const MAV_CMD_NAV_WAYPOINT: u16 = 16;
 
 /// The altitude frame of mission items.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum AltitudeFrame {
     /// Above mean sea level (the map's datum taken as MSL): MAV_FRAME_GLOBAL (0).
@@ -42,7 +41,7 @@ impl AltitudeFrame {
 }
 
 /// The autopilot the mission is for (MAV_AUTOPILOT).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Firmware {
     /// PX4 (MAV_AUTOPILOT_PX4, 12).
@@ -66,7 +65,7 @@ impl Firmware {
 }
 
 /// Settings of the mission files.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MissionOptions {
     /// Altitude frame of the waypoints.

@@ -9,7 +9,6 @@
 //! map, and split at its farthest point when a sample fails.
 
 use serde::{Deserialize, Serialize};
-use utoipa::ToSchema;
 
 use crate::geometry::{dist2, dist3, distance_to_segment};
 use crate::terrain::Map;
@@ -27,11 +26,10 @@ pub fn default_tolerance(cell_size_m: f64) -> f64 {
 }
 
 /// The simplified path.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Waypoints {
     /// The waypoints, [x, y, z] in metres in the local frame (z in the map's vertical
     /// datum); the first and last are the dense path's ends.
-    #[schema(value_type = Vec<Vec<f64>>)]
     pub points: Vec<[f64; 3]>,
     /// Index of each waypoint in the dense path.
     pub path_indices: Vec<usize>,

@@ -82,7 +82,7 @@ impl From<Cancelled> for Fm2Error {
 }
 
 /// Wall-clock time of each FM² step, in milliseconds.
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, utoipa::ToSchema)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
 pub struct Fm2Timings {
     /// W0 and the 2D velocity map.
     pub velocity: f64,

@@ -3,6 +3,8 @@
 //! Everything here is plain data (no closures, no locks), so that a store shared by
 //! several replicas can keep it: the input and the result are serde types.
 
+mod schema;
+
 use std::sync::Arc;
 use std::time::{Duration, SystemTime};
 
@@ -61,6 +63,7 @@ impl JobStatus {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, ToSchema)]
 pub struct Progress {
     /// The stage running now (or the last one reached).
+    #[schema(value_type = schema::Stage)]
     pub stage: Stage,
     /// Fraction of that stage done, 0 … 1.
     pub fraction: f64,

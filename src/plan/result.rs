@@ -1,5 +1,7 @@
 //! What a plan answers: the result bodies and the reports they are made of.
 
+mod schema;
+
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
@@ -159,6 +161,7 @@ pub struct PlanResult {
     /// Coverage of the area by the path's footprint.
     pub coverage: CoverageReport,
     /// The path simplified into the waypoints of the mission files.
+    #[schema(value_type = schema::Waypoints)]
     pub waypoints: crate::export::waypoints::Waypoints,
     /// Columns of the corridor W0.
     pub corridor_columns: usize,

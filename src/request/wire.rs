@@ -2,6 +2,8 @@
 //! values are all unchecked; [`PlanRequest::parse`](super::PlanRequest::parse) turns
 //! them into a [`Mission`](super::Mission).
 
+mod schema;
+
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
@@ -51,6 +53,7 @@ pub struct MapSpec {
         skip_serializing_if = "Option::is_none",
         deserialize_with = "object::optional_object"
     )]
+    #[schema(value_type = Option<schema::SyntheticTerrain>)]
     pub synthetic: Option<SyntheticTerrain>,
     /// A DEM as the text of an ESRI ASCII grid (cell size in metres) instead of a grid.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -61,6 +64,7 @@ pub struct MapSpec {
         skip_serializing_if = "Option::is_none",
         deserialize_with = "object::optional_object"
     )]
+    #[schema(value_type = Option<schema::GeoOrigin>)]
     pub origin: Option<GeoOrigin>,
     /// Polygons extruded from the ground to an absolute height `top_m`.
     #[serde(
@@ -68,6 +72,7 @@ pub struct MapSpec {
         skip_serializing_if = "Vec::is_empty",
         deserialize_with = "object::objects"
     )]
+    #[schema(value_type = Vec<schema::Obstacle>)]
     pub obstacles: Vec<Obstacle>,
 }
 

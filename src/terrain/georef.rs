@@ -9,7 +9,7 @@
 use geographiclib_rs::{DirectGeodesic, Geodesic, InverseGeodesic};
 
 /// WGS84 position of the map's south-west corner (x = 0, y = 0).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GeoOrigin {
     /// Latitude in degrees, −90 … 90 (north positive).

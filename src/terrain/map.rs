@@ -7,7 +7,7 @@ use super::GeoOrigin;
 
 /// A polygon extruded from the ground up to the absolute height `top_m`
 /// (the same vertical datum as the elevations): a building, a mast, a no-fly volume.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Obstacle {
     /// Vertices in the local frame (metres), ring without the closing duplicate.
     pub polygon: Vec<[f64; 2]>,
