@@ -13,7 +13,7 @@ use geographiclib_rs::{DirectGeodesic, Geodesic, InverseGeodesic};
 pub const MAX_ABS_LATITUDE_DEG: f64 = 89.9;
 
 /// WGS84 position of the map's south-west corner (x = 0, y = 0).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GeoOrigin {
     /// Latitude in degrees, strictly between −89.9 and 89.9 (north positive; the
