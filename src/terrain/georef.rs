@@ -8,8 +8,8 @@
 
 use geographiclib_rs::{DirectGeodesic, Geodesic, InverseGeodesic};
 
-/// The origin's latitude lies strictly within ±this (degrees); the schema of
-/// [`GeoOrigin::lat`] says the same.
+/// The origin's latitude lies strictly within ±this (degrees); the request's schema
+/// of the origin (`request::wire`) says the same.
 pub const MAX_ABS_LATITUDE_DEG: f64 = 89.9;
 
 /// WGS84 position of the map's south-west corner (x = 0, y = 0).
@@ -18,7 +18,6 @@ pub const MAX_ABS_LATITUDE_DEG: f64 = 89.9;
 pub struct GeoOrigin {
     /// Latitude in degrees, strictly between −89.9 and 89.9 (north positive; the
     /// poles, where east and north are undefined, are excluded).
-    #[schema(exclusive_minimum = -89.9, exclusive_maximum = 89.9)]
     pub lat: f64,
     /// Longitude in degrees, −180 … 180 (east positive).
     pub lon: f64,
@@ -69,14 +68,9 @@ fn normalise_lon(lon: f64) -> f64 {
 mod tests {
     use super::*;
 
-    /// The OpenAPI schema of the latitude states the range `is_valid` checks.
+    /// `is_valid` refuses the latitudes the request's schema excludes.
     #[test]
-    fn the_latitude_schema_is_the_range_checked() {
-        use utoipa::PartialSchema;
-        let schema = serde_json::to_value(GeoOrigin::schema()).unwrap();
-        let lat = &schema["properties"]["lat"];
-        assert_eq!(lat["exclusiveMaximum"], MAX_ABS_LATITUDE_DEG, "{lat}");
-        assert_eq!(lat["exclusiveMinimum"], -MAX_ABS_LATITUDE_DEG, "{lat}");
+    fn the_latitude_range_excludes_the_poles() {
         let at = |lat| GeoOrigin { lat, lon: 0.0 }.is_valid();
         assert!(at(89.89) && at(-89.89) && !at(MAX_ABS_LATITUDE_DEG) && !at(-90.0));
     }

@@ -50,7 +50,9 @@ impl Default for SyntheticTerrain {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct GeoOrigin {
-    /// Latitude in degrees, −90 … 90 (north positive).
+    /// Latitude in degrees, strictly between −89.9 and 89.9 (north positive; the
+    /// poles, where east and north are undefined, are excluded).
+    #[schema(exclusive_minimum = -89.9, exclusive_maximum = 89.9)]
     pub lat: f64,
     /// Longitude in degrees, −180 … 180 (east positive).
     pub lon: f64,
@@ -97,6 +99,17 @@ mod tests {
             serde_json::to_value(mirror).unwrap(),
             serde_json::to_value(empty).unwrap()
         );
+    }
+
+    /// The OpenAPI schema of the latitude states the range the core checks.
+    #[test]
+    fn the_latitude_schema_is_the_range_checked() {
+        use utoipa::PartialSchema;
+        let schema = serde_json::to_value(GeoOrigin::schema()).unwrap();
+        let lat = &schema["properties"]["lat"];
+        let max = crate::terrain::georef::MAX_ABS_LATITUDE_DEG;
+        assert_eq!(lat["exclusiveMaximum"], max, "{lat}");
+        assert_eq!(lat["exclusiveMinimum"], -max, "{lat}");
     }
 
     #[test]
