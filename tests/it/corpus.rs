@@ -180,6 +180,17 @@ fn cases() -> Vec<Case> {
             "/map/width",
         ),
         invalid(
+            "2^63 layers on 4.5e16 columns (a product past u128)",
+            with_literal(
+                |v| {
+                    v["map"]["layers"] = json!("@@");
+                    v["map"]["width"] = json!(44_754_311_714_237_736_u64);
+                },
+                "9223372036854775808",
+            ),
+            "/map",
+        ),
+        invalid(
             "1e308 cell size",
             with(|v| v["map"]["cell_size_m"] = json!(1e308)),
             "/map/cell_size_m",

@@ -177,8 +177,10 @@ pub(super) fn check_sizes(
             ok = false;
         }
     }
+    // u64 × u64 fits u128; a third factor may not, and past the limit the exact
+    // count does not matter.
     let columns = (w as u128) * (h as u128);
-    let cells = columns * (l as u128);
+    let cells = columns.saturating_mul(l as u128);
     if ok && columns > limits.max_columns as u128 {
         errors.push(FieldError::new(
             at,
@@ -200,4 +202,38 @@ pub(super) fn check_sizes(
         ok = false;
     }
     ok
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Three axes near u64::MAX overflow even u128: the count saturates and the grid
+    /// is refused as over the limit, never a panic.
+    #[test]
+    fn sizes_beyond_any_integer_are_refused_as_over_the_limit() {
+        let mut errors = Vec::new();
+        let big = 1u64 << 63;
+        assert!(!check_sizes(
+            2,
+            2,
+            big,
+            "/map",
+            &Limits::default(),
+            &mut errors
+        ));
+        assert!(!check_sizes(
+            big,
+            big,
+            big,
+            "/map",
+            &Limits::default(),
+            &mut errors
+        ));
+        assert_eq!(errors.len(), 2, "{errors:?}");
+        assert!(errors.iter().all(|e| e.pointer == "/map"), "{errors:?}");
+        assert!(errors
+            .iter()
+            .all(|e| e.message.contains("more than the limit")));
+    }
 }
