@@ -94,18 +94,33 @@ pub fn check_declared_sizes(body: &[u8], limits: &Limits) -> Result<(), Vec<Fiel
         height: Option<u64>,
         layers: Option<u64>,
     }
-    let Ok(Outline {
-        map:
-            Some(MapOutline {
-                width: Some(w),
-                height: Some(h),
-                layers: Some(l),
-            }),
-    }) = serde_json::from_slice::<Outline>(body)
-    else {
+    let Ok(Outline { map: Some(map) }) = serde_json::from_slice::<Outline>(body) else {
         return Ok(());
     };
+    // One axis alone past the cell limit is refused whatever the others are (every
+    // axis has at least two cells), so a job is not queued for it either.
     let mut errors = Vec::new();
+    for (name, v) in [
+        ("width", map.width),
+        ("height", map.height),
+        ("layers", map.layers),
+    ] {
+        if let Some(v) = v.filter(|&v| v > limits.max_cells) {
+            errors.push(FieldError::new(
+                format!("/map/{name}"),
+                format!(
+                    "{name} {v} is more than the limit of {} cells",
+                    limits.max_cells
+                ),
+            ));
+        }
+    }
+    if !errors.is_empty() {
+        return Err(errors);
+    }
+    let (Some(w), Some(h), Some(l)) = (map.width, map.height, map.layers) else {
+        return Ok(());
+    };
     let fits = (w as u128) * (h as u128) <= limits.max_columns as u128
         && (w as u128) * (h as u128) * (l as u128) <= limits.max_cells as u128;
     if fits || check_sizes(w, h, l, "/map", limits, &mut errors) {

@@ -188,7 +188,12 @@ fn cases() -> Vec<Case> {
                 },
                 "9223372036854775808",
             ),
-            "/map",
+            "/map/width",
+        ),
+        invalid(
+            "2^63 layers alone (refused before a job is queued)",
+            with_literal(|v| v["map"]["layers"] = json!("@@"), "9223372036854775808"),
+            "/map/layers",
         ),
         invalid(
             "1e308 cell size",
