@@ -52,7 +52,6 @@ impl Default for SyntheticTerrain {
 pub struct GeoOrigin {
     /// Latitude in degrees, strictly between −89.9 and 89.9 (north positive; the
     /// poles, where east and north are undefined, are excluded).
-    #[schema(exclusive_minimum = -89.9, exclusive_maximum = 89.9)]
     pub lat: f64,
     /// Longitude in degrees, −180 … 180 (east positive).
     pub lon: f64,
@@ -101,15 +100,18 @@ mod tests {
         );
     }
 
-    /// The OpenAPI schema of the latitude states the range the core checks.
+    /// The OpenAPI description of the latitude states the range the core checks. It
+    /// is not a schema bound: `POST /v1/jobs` checks values in the job, and a bound
+    /// only the job enforces would make the document promise a 422 it answers later.
     #[test]
-    fn the_latitude_schema_is_the_range_checked() {
+    fn the_latitude_description_is_the_range_checked() {
         use utoipa::PartialSchema;
         let schema = serde_json::to_value(GeoOrigin::schema()).unwrap();
         let lat = &schema["properties"]["lat"];
         let max = crate::terrain::georef::MAX_ABS_LATITUDE_DEG;
-        assert_eq!(lat["exclusiveMaximum"], max, "{lat}");
-        assert_eq!(lat["exclusiveMinimum"], -max, "{lat}");
+        let text = lat["description"].as_str().unwrap_or_default();
+        assert!(text.contains(&format!("{max}")), "{lat}");
+        assert!(lat.get("exclusiveMaximum").is_none(), "{lat}");
     }
 
     #[test]
