@@ -116,6 +116,4 @@ fn replan_with(
     Ok(report::build(&input, held, &old, new, clock, control))
 }
 
-fn ms(t: Instant) -> f64 {
-    t.elapsed().as_secs_f64() * 1e3
-}
+use crate::control::elapsed_ms as ms;
