@@ -4,13 +4,15 @@
 
 pub mod corridor;
 pub mod planner;
+pub mod refine;
 pub mod velocity;
 pub mod window;
 
 pub use corridor::corridor_mask;
 pub use planner::{
-    check_window_size, flight_point, plan_path, solve_between, Fm2Error, Fm2Path, Fm2Settings,
-    Fm2Timings,
+    check_window_size, flight_point, max_climb_deg, plan_path, solve_between, Fm2Error, Fm2Path,
+    Fm2Settings, Fm2Timings, DEFAULT_MAX_CLIMB_DEG,
 };
+pub use refine::PlanningGrid;
 pub use velocity::{flight_level_speeds, velocity_2d};
 pub use window::Window;

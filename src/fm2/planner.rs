@@ -6,7 +6,7 @@ use crate::control::{elapsed_ms, Cancelled, Control, Stage};
 use crate::fmm::{self, DescentSettings};
 use crate::terrain::Map;
 
-use super::{corridor_mask, flight_level_speeds, velocity_2d, Window};
+use super::{corridor_mask, flight_level_speeds, velocity_2d, PlanningGrid, Window};
 
 /// FM² settings (DESIGN §1.4).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -25,6 +25,11 @@ pub struct Fm2Settings {
     pub speed_floor: f64,
     /// Most cells the corridor's window may hold.
     pub max_cells: u64,
+    /// Planning cells per DEM cell along each axis: 1 plans on the DEM's grid, an odd
+    /// m > 1 on a [`PlanningGrid`] of cells m times smaller over the corridor's box.
+    pub refine: usize,
+    /// Steepest climb or descent of the path (degrees from the horizontal), if bounded.
+    pub max_climb_deg: Option<f64>,
 }
 
 /// Why no path could be planned.
@@ -57,13 +62,15 @@ pub enum Fm2Error {
         y: f64,
     },
     /// The corridor's window is larger than the deployment allows.
-    #[error("the corridor's box needs {cells} cells, more than the limit of {limit}: split the area or use coarser cells")]
+    #[error("the corridor's box needs {cells} cells of {cell_m:.3} m, more than the FM² cell limit of {limit} (--max-fm2-cells, FM2COVER_MAX_FM2_CELLS): split the area, widen the band spacing or use coarser cells")]
     TooLarge {
         /// Cells needed (at least: refused before the corridor is built, the fewest
         /// cells its window can hold).
         cells: u64,
         /// The limit.
         limit: u64,
+        /// The planning cell's edge (m).
+        cell_m: f64,
     },
     /// The zigzag has no points, so there is no start or goal.
     #[error("gradient descent failed: empty zigzag")]
@@ -96,7 +103,7 @@ pub struct Fm2Timings {
 }
 
 /// The planned path and what FM² worked on.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct Fm2Path {
     /// Points (x, y, z) in metres, start first, goal last.
     pub points: Vec<[f64; 3]>,
@@ -108,6 +115,10 @@ pub struct Fm2Path {
     pub corridor_columns: usize,
     /// Cells of the window FM² solved on (corridor box × usable layers).
     pub window_cells: usize,
+    /// The planning cell's edge (m): the DEM's, or the [`PlanningGrid`]'s.
+    pub cell_m: f64,
+    /// The finer grid FM² planned on, when the settings asked for one.
+    pub planning: Option<PlanningGrid>,
     /// Step timings.
     pub timings: Fm2Timings,
 }
@@ -127,6 +138,7 @@ pub fn check_window_size(
         return Err(Fm2Error::TooLarge {
             cells,
             limit: s.max_cells,
+            cell_m: map.cell_size(),
         });
     }
     Ok(columns)
@@ -145,6 +157,11 @@ pub fn plan_path(
         .find(|p| !(0.0..ex).contains(&p[0]) || !(0.0..ey).contains(&p[1]))
     {
         return Err(Fm2Error::LeavesMap { x: p[0], y: p[1] });
+    }
+    if s.refine > 1 {
+        return on_planning_grid(map, zigzag, s, |grid, line, unit| {
+            plan_path(&grid.map, line, unit, control)
+        });
     }
     let (Some(&first), Some(&last)) = (zigzag.first(), zigzag.last()) else {
         return Err(Fm2Error::EmptyZigzag);
@@ -177,6 +194,12 @@ pub fn solve_between(
     goal: [f64; 3],
     stop_at_start: bool,
 ) -> Result<Fm2Path, Fm2Error> {
+    if s.refine > 1 {
+        return on_planning_grid(map, polyline, s, |grid, line, unit| {
+            let (a, b) = (grid.to_local(start), grid.to_local(goal));
+            solve_between(&grid.map, line, unit, control, a, b, stop_at_start)
+        });
+    }
     let c = map.cell_size();
     let zigzag = polyline;
     let first = zigzag.first().copied().unwrap_or([start[0], start[1]]);
@@ -199,6 +222,7 @@ pub fn solve_between(
         return Err(Fm2Error::TooLarge {
             cells,
             limit: s.max_cells,
+            cell_m: c,
         });
     }
     let w2 = velocity_2d(&mask, wx, wy, c, s.w_max);
@@ -266,7 +290,17 @@ pub fn solve_between(
     if let Some(p) = points.last_mut() {
         *p = goal;
     }
-    follow_terrain(map, &mut points, s.flight_level_m);
+    follow_terrain(
+        map,
+        &mut points,
+        s.flight_level_m,
+        s.max_climb_deg,
+        stop_at_start,
+    );
+    let (start, goal) = (
+        points.first().copied().unwrap_or(start),
+        points.last().copied().unwrap_or(goal),
+    );
     let descent = elapsed_ms(t);
     control.report(Stage::Path, 1.0);
     Ok(Fm2Path {
@@ -275,6 +309,8 @@ pub fn solve_between(
         goal,
         corridor_columns,
         window_cells: window.shape.len(),
+        cell_m: c,
+        planning: None,
         timings: Fm2Timings {
             velocity,
             flight_level,
@@ -282,6 +318,43 @@ pub fn solve_between(
             descent,
         },
     })
+}
+
+/// FM² on the [`PlanningGrid`] around `polyline`: `solve` runs on the grid's map with
+/// the polyline in its frame and settings for that grid (no further refinement), and
+/// the path and any place an error names come back in the DEM's frame.
+fn on_planning_grid(
+    map: &Map,
+    polyline: &[[f64; 2]],
+    s: &Fm2Settings,
+    solve: impl FnOnce(&PlanningGrid, &[[f64; 2]], &Fm2Settings) -> Result<Fm2Path, Fm2Error>,
+) -> Result<Fm2Path, Fm2Error> {
+    let grid = PlanningGrid::around(map, polyline, s)?;
+    let line: Vec<[f64; 2]> = polyline.iter().map(|p| grid.to_local2(*p)).collect();
+    let unit = Fm2Settings { refine: 1, ..*s };
+    let back = |x: f64, y: f64| grid.to_map([x, y, 0.0]);
+    let mut path = solve(&grid, &line, &unit).map_err(|e| match e {
+        Fm2Error::LeavesMap { x, y } => {
+            let [x, y, _] = back(x, y);
+            Fm2Error::LeavesMap { x, y }
+        }
+        Fm2Error::Blocked { what, x, y } => {
+            let [x, y, _] = back(x, y);
+            Fm2Error::Blocked { what, x, y }
+        }
+        Fm2Error::CorridorCut { x, y } => {
+            let [x, y, _] = back(x, y);
+            Fm2Error::CorridorCut { x, y }
+        }
+        other => other,
+    })?;
+    for p in &mut path.points {
+        *p = grid.to_map(*p);
+    }
+    path.start = grid.to_map(path.start);
+    path.goal = grid.to_map(path.goal);
+    path.planning = Some(grid);
+    Ok(path)
 }
 
 /// The point over (x, y) at the flight level: ground + L_w when that cell is free,
@@ -302,20 +375,29 @@ pub fn flight_point(map: &Map, xy: [f64; 2], level_m: f64) -> Option<[f64; 3]> {
     }
 }
 
-/// Terrain following below the layer's resolution (DESIGN §1.4), in three passes
-/// that keep every point in free space:
+/// Terrain following below the layer's resolution (DESIGN §1.4), in passes that keep
+/// every point in free space:
 /// 1. resample so no step exceeds half a cell (the descent's last move to the goal
 ///    and its discrete fallback moves can be longer);
-/// 2. pull each point towards its target height, ground(x, y) + L_w raised to the
-///    column's first free height, fully while the descent is within one cell of it
-///    and fading to nothing at two cells, so the height stays continuous where the
-///    wave had to leave the flight level;
-/// 3. smooth the heights with a short moving average, then lift any point that
-///    smoothing put below its column's free space.
+/// 2. put each point at its target height: ground(x, y) + L_w, raised to the
+///    column's first free height and kept below the ceiling. The descent's own
+///    height is not kept: where the wave crossed a valley high above the flight
+///    level, the path dives with the ground;
+/// 3. lift points so that no step climbs or descends more steeply than
+///    `max_climb_deg` (or [`DEFAULT_MAX_CLIMB_DEG`]), which turns the vertical jumps
+///    of the free height at obstacles and terrain steps into ramps.
 ///
 /// Columns are blocked from the ground up, so any height above the column's first
-/// free height (and below the ceiling) is free: the passes only ever need that bound.
-pub(crate) fn follow_terrain(map: &Map, points: &mut Vec<[f64; 3]>, level_m: f64) {
+/// free height (and below the ceiling) is free: the passes only ever raise a point
+/// above its target. With `pin_ends` the first and the last point keep their height
+/// (a replan joins them to the old path); otherwise they are lifted like the others.
+pub(crate) fn follow_terrain(
+    map: &Map,
+    points: &mut Vec<[f64; 3]>,
+    level_m: f64,
+    max_climb_deg: Option<f64>,
+    pin_ends: bool,
+) {
     let c = map.cell_size();
     resample(points, 0.5 * c);
     let margin = 1e-3 * c;
@@ -325,26 +407,68 @@ pub(crate) fn follow_terrain(map: &Map, points: &mut Vec<[f64; 3]>, level_m: f64
         let j = ((p[1] / c).floor().max(0.0) as usize).min(map.height() - 1);
         map.datum() + map.blocked_layers(i, j) as f64 * c + margin
     };
-    for p in points.iter_mut() {
-        let target = (map.ground(p[0], p[1]) + level_m)
+    let n = points.len();
+    for (k, p) in points.iter_mut().enumerate() {
+        if pin_ends && (k == 0 || k + 1 == n) {
+            continue;
+        }
+        p[2] = (map.ground(p[0], p[1]) + level_m)
             .max(floor_at(p))
             .min(ceiling);
-        let pull = (2.0 - (p[2] - target).abs() / c).clamp(0.0, 1.0);
-        p[2] += pull * (target - p[2]);
     }
-    let z: Vec<f64> = points.iter().map(|p| p[2]).collect();
-    let n = z.len();
-    const HALF_WINDOW: usize = 2;
-    for (k, p) in points
-        .iter_mut()
-        .enumerate()
-        .take(n.saturating_sub(1))
-        .skip(1)
-    {
-        let (lo, hi) = (k.saturating_sub(HALF_WINDOW), (k + HALF_WINDOW).min(n - 1));
-        let mean = z[lo..=hi].iter().sum::<f64>() / (hi - lo + 1) as f64;
-        p[2] = mean.max(floor_at(p)).min(ceiling);
+    let slope = max_climb_deg
+        .unwrap_or(DEFAULT_MAX_CLIMB_DEG)
+        .to_radians()
+        .tan();
+    limit_climb(points, slope, pin_ends);
+}
+
+/// Without `params.max_climb_deg`, the steepest step terrain following leaves: steep
+/// enough to hug any slope the grid's free space allows at the flight level, not a
+/// wall (a layer's jump over half a cell is 63°).
+pub const DEFAULT_MAX_CLIMB_DEG: f64 = 70.0;
+
+/// Raise heights to the lowest profile at or above them whose steps rise or fall
+/// at most `slope` times their horizontal length: z_i ← max_j (z_j − slope · s_ij),
+/// s_ij the horizontal distance along the path, in one pass each way. Only raises,
+/// and never above the highest height given. With `pin_ends` the first and last
+/// heights are kept (and steps next to them may stay steeper).
+fn limit_climb(points: &mut [[f64; 3]], slope: f64, pin_ends: bool) {
+    let n = points.len();
+    if n < 2 {
+        return;
     }
+    let (lo, hi) = if pin_ends { (1, n - 1) } else { (0, n) };
+    let run = |a: &[f64; 3], b: &[f64; 3]| (b[0] - a[0]).hypot(b[1] - a[1]);
+    for k in 1..n {
+        let lowest = points[k - 1][2] - slope * run(&points[k - 1], &points[k]);
+        if (lo..hi).contains(&k) && points[k][2] < lowest {
+            points[k][2] = lowest;
+        }
+    }
+    for k in (0..n - 1).rev() {
+        let lowest = points[k + 1][2] - slope * run(&points[k], &points[k + 1]);
+        if (lo..hi).contains(&k) && points[k][2] < lowest {
+            points[k][2] = lowest;
+        }
+    }
+}
+
+/// The steepest climb or descent between consecutive points, in degrees from the
+/// horizontal (0 for fewer than two points; 90 for a vertical step).
+pub fn max_climb_deg(points: &[[f64; 3]]) -> f64 {
+    points
+        .windows(2)
+        .map(|w| {
+            let run = (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
+            let rise = (w[1][2] - w[0][2]).abs();
+            if rise == 0.0 {
+                0.0
+            } else {
+                rise.atan2(run).to_degrees()
+            }
+        })
+        .fold(0.0, f64::max)
 }
 
 /// Split every segment longer than `max_step` into equal pieces.

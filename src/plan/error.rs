@@ -142,9 +142,9 @@ mod tests {
                 "the zigzag leaves the map near (1.0, 2.0) m: keep the area at least D/2 plus the corridor radius inside the map's edge",
             ),
             (
-                Infeasible::Fm2(Fm2Error::TooLarge { cells: 9, limit: 8 }),
+                Infeasible::Fm2(Fm2Error::TooLarge { cells: 9, limit: 8, cell_m: 10.0 }),
                 "/area/polygon",
-                "the corridor's box needs 9 cells, more than the limit of 8: split the area or use coarser cells",
+                "the corridor's box needs 9 cells of 10.000 m, more than the FM² cell limit of 8 (--max-fm2-cells, FM2COVER_MAX_FM2_CELLS): split the area, widen the band spacing or use coarser cells",
             ),
             (
                 Infeasible::Fm2(Fm2Error::Blocked { what: "start", x: 1.0, y: 2.0 }),

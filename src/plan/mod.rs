@@ -32,7 +32,30 @@ pub fn fm2_settings(p: &Params, limits: &Limits) -> Fm2Settings {
         w_max: p.w_max,
         speed_floor: 1e-3,
         max_cells: limits.max_fm2_cells,
+        refine: p.refine,
+        max_climb_deg: p.max_climb_deg,
     }
+}
+
+/// The path's waypoints, simplified on the grid FM² planned on: its free space is
+/// the one the path keeps to (a finer grid's free cells lie partly in the map's
+/// blocked ones), and its ground is the map's.
+fn simplify_on_planning_grid(
+    path: &fm2::Fm2Path,
+    map: &crate::terrain::Map,
+    p: &Params,
+) -> crate::export::waypoints::Waypoints {
+    use crate::export::waypoints::simplify_path;
+    let (level, tolerance) = (p.flight_level_m, p.waypoint_tolerance_m);
+    let Some(grid) = &path.planning else {
+        return simplify_path(map, &path.points, level, tolerance);
+    };
+    let local: Vec<[f64; 3]> = path.points.iter().map(|q| grid.to_local(*q)).collect();
+    let mut w = simplify_path(&grid.map, &local, level, tolerance);
+    for q in &mut w.points {
+        *q = grid.to_map(*q);
+    }
+    w
 }
 
 /// Check `request` into its mission, reported as [`Stage::Validate`]; with the time
@@ -80,12 +103,7 @@ pub fn plan(
 
     let t = Instant::now();
     let flight_level = adherence(map, p.flight_level_m, &path.points);
-    let waypoints = crate::export::waypoints::simplify_path(
-        map,
-        &path.points,
-        p.flight_level_m,
-        p.waypoint_tolerance_m,
-    );
+    let waypoints = simplify_on_planning_grid(&path, map, p);
     let xy: Vec<[f64; 2]> = path.points.iter().map(|p| [p[0], p[1]]).collect();
     let (area_m2, covered_fraction) =
         coverage::footprint_coverage(mission.area.vertices(), &xy, p.band_spacing_m / 2.0);
@@ -116,7 +134,7 @@ pub fn plan(
         waypoints,
         corridor_columns: path.corridor_columns,
         fm2_cells: path.window_cells,
-        grid: grid_report(map),
+        grid: grid_report(map, p.refine),
         area: zz.area,
         origin: zz.origin,
         timings_ms: Timings {
@@ -293,6 +311,8 @@ mod tests {
                 ..DeSettings::default()
             },
             waypoint_tolerance_m: 0.25,
+            refine: 1,
+            max_climb_deg: None,
         };
         let mission = Mission { map, area, params };
         let limits = Limits {
@@ -303,7 +323,7 @@ mod tests {
         let err = plan(&mission, &limits, &Control::new()).unwrap_err();
         let took = t.elapsed();
         match err {
-            PlanError::Infeasible(Infeasible::Fm2(Fm2Error::TooLarge { cells, limit })) => {
+            PlanError::Infeasible(Infeasible::Fm2(Fm2Error::TooLarge { cells, limit, .. })) => {
                 assert_eq!(limit, 1_000_000);
                 assert!(cells > 1400 * 1400 * 5, "{cells}");
             }

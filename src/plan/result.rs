@@ -52,6 +52,9 @@ pub struct FlightLevelReport {
     pub rms_error_m: f64,
     /// Smallest z − ground (m).
     pub min_clearance_m: f64,
+    /// Steepest climb or descent between consecutive path points, in degrees from
+    /// the horizontal; at most `params.max_climb_deg` when the request bounds it.
+    pub max_climb_deg: f64,
 }
 
 /// How well the flight covers the area.
@@ -102,6 +105,10 @@ pub struct GridReport {
     pub cell_size_m: f64,
     /// Bottom of layer 0 (m).
     pub datum_m: f64,
+    /// Edge of the cells FM² planned on (m): `cell_size_m`, or a finer grid resampled
+    /// bilinearly from the map over the corridor's box when the band spacing and the
+    /// corridor need smaller cells (`cell_size_m` over an odd whole number).
+    pub planning_cell_size_m: f64,
 }
 
 /// The zigzag and DE part of a plan (the answer of `/v1/zigzag`).
@@ -188,14 +195,16 @@ impl Timings {
     }
 }
 
-/// The grid's sizes, as reported.
-pub fn grid_report(map: &Map) -> GridReport {
+/// The grid's sizes, as reported, with `refine` planning cells per map cell along
+/// each axis (`Params::refine`).
+pub fn grid_report(map: &Map, refine: usize) -> GridReport {
     GridReport {
         width: map.width(),
         height: map.height(),
         layers: map.layers(),
         cell_size_m: map.cell_size(),
         datum_m: map.datum(),
+        planning_cell_size_m: map.cell_size() / refine.max(1) as f64,
     }
 }
 
@@ -221,5 +230,6 @@ pub fn adherence(map: &Map, level: f64, points: &[[f64; 3]]) -> FlightLevelRepor
         } else {
             0.0
         },
+        max_climb_deg: crate::fm2::max_climb_deg(points),
     }
 }

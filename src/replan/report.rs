@@ -124,7 +124,7 @@ pub(super) fn build(
             waypoints,
             corridor_columns: local.map_or(0, |l| l.corridor_columns),
             fm2_cells: changes.local_fm2_cells,
-            grid: plan::grid_report(map),
+            grid: plan::grid_report(map, p.refine),
             area: input.mission.area.vertices().to_vec(),
             origin: map.origin().copied(),
             timings_ms: Timings {

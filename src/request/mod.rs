@@ -216,7 +216,7 @@ mod tests {
         v["params"]["flight_level_m"] = serde_json::json!(95);
         assert_eq!(pointer_of(v), "/params/flight_level_m");
         let mut v = flat();
-        v["params"]["corridor_radius_m"] = serde_json::json!(20);
+        v["params"]["corridor_radius_m"] = serde_json::json!(25);
         assert_eq!(pointer_of(v), "/params/corridor_radius_m");
         let mut v = flat();
         v["params"]["angle_range_deg"] = serde_json::json!([89, 1]);

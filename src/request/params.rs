@@ -33,6 +33,11 @@ pub struct Params {
     pub de: DeSettings,
     /// Waypoint simplification tolerance (m).
     pub waypoint_tolerance_m: f64,
+    /// Planning cells per DEM cell along each axis (odd; 1 plans on the DEM's grid),
+    /// chosen from the band spacing and the corridor by [`refinement`].
+    pub refine: usize,
+    /// Steepest climb or descent of the path (degrees), when bounded.
+    pub max_climb_deg: Option<f64>,
 }
 
 /// The request's settings, checked: every error pushed to `errors`. Without a
@@ -82,8 +87,16 @@ pub(super) fn parse_params(
         }
     }
     // The checks between values mean something only once each value does.
+    let mut refine = 1;
     if errors.len() == before {
-        check_fm2_values(d, level, radius, w_max, map, errors);
+        refine = check_fm2_values(d, level, radius, w_max, map, limits, errors);
+    }
+    let max_climb_deg = spec.max_climb_deg;
+    if let Some(v) = max_climb_deg.filter(|v| !(v.is_finite() && *v > 0.0 && *v < 90.0)) {
+        errors.push(FieldError::new(
+            "/params/max_climb_deg",
+            format!("must be in (0, 90) degrees from the horizontal, got {v}"),
+        ));
     }
     let angle_range_deg = angle_range(spec.angle_range_deg, errors);
     let waypoint_tolerance_m = waypoint_tolerance(spec.waypoint_tolerance_m, map, level, errors);
@@ -101,44 +114,30 @@ pub(super) fn parse_params(
         angle_range_deg,
         de,
         waypoint_tolerance_m: waypoint_tolerance_m?,
+        refine,
+        max_climb_deg,
     })
 }
 
 /// W's largest speed, and the band spacing, corridor and flight level against the
-/// map's cells and height.
+/// map's cells and height; the planning grid's refinement (1 without a map).
 fn check_fm2_values(
     d: f64,
     level: f64,
     radius: f64,
     w_max: f64,
     map: Option<&Map>,
+    limits: &Limits,
     errors: &mut Vec<FieldError>,
-) {
+) -> usize {
     if w_max > MAX_W_MAX {
         errors.push(FieldError::new(
             "/params/w_max",
             format!("must be in (0, {MAX_W_MAX}], got {w_max}"),
         ));
     }
-    let Some(map) = map else { return };
+    let Some(map) = map else { return 1 };
     let c = map.cell_size();
-    if d <= 4.0 * c {
-        errors.push(FieldError::new(
-            "/params/band_spacing_m",
-            format!(
-                "{d} m is too narrow for {c} m cells: it must exceed 4 cells ({} m) so that a corridor of at least one cell fits between bands",
-                4.0 * c
-            ),
-        ));
-    } else if radius < c || radius >= d / 2.0 - c {
-        errors.push(FieldError::new(
-            "/params/corridor_radius_m",
-            format!(
-                "{radius} m must be at least one cell ({c} m) and below D/2 minus a cell ({} m), or neighbouring bands' corridors touch",
-                d / 2.0 - c
-            ),
-        ));
-    }
     let top = map.max_elevation() + level;
     if top >= map.ceiling() {
         errors.push(FieldError::new(
@@ -149,6 +148,51 @@ fn check_fm2_values(
                 map.ceiling()
             ),
         ));
+    }
+    if radius >= d / 2.0 {
+        errors.push(FieldError::new(
+            "/params/corridor_radius_m",
+            format!(
+                "{radius} m must be below D/2 ({} m), or neighbouring bands' corridors touch",
+                d / 2.0
+            ),
+        ));
+        return 1;
+    }
+    let m = refinement(d, radius, c);
+    let most = (limits.max_fm2_cells as f64).sqrt();
+    if m as f64 > most {
+        errors.push(FieldError::new(
+            "/params/band_spacing_m",
+            format!(
+                "{d} m with a corridor radius of {radius} m needs planning cells of {:.4} m, {m} per {c} m DEM cell along each axis: a single DEM cell would hold more than the FM² cell limit of {} (--max-fm2-cells)",
+                c / m as f64,
+                limits.max_fm2_cells
+            ),
+        ));
+        return 1;
+    }
+    m
+}
+
+/// Planning cells per DEM cell of edge `c` for band spacing `d` and corridor radius
+/// `radius` (< d/2). The DEM's own cells (1) when the corridor fits them as it must
+/// (DESIGN §1.4: a radius of at least a cell and below D/2 minus a cell, so D over
+/// 4 cells), so a request that planned before plans the same. Otherwise the smallest
+/// odd m whose cells c/m are at most D/8, half the radius and half of D/2 − radius:
+/// the paper's proportions (D = 80 m, radius 20 m on 10 m cells) kept for the
+/// default radius D/4. Odd, so the DEM's cell centres are planning cell centres (see
+/// [`PlanningGrid`](crate::fm2::PlanningGrid)).
+pub fn refinement(d: f64, radius: f64, c: f64) -> usize {
+    if d > 4.0 * c && radius >= c && radius < d / 2.0 - c {
+        return 1;
+    }
+    let cell = (d / 8.0).min(radius / 2.0).min((d / 2.0 - radius) / 2.0);
+    let m = (c / cell).ceil().clamp(1.0, usize::MAX as f64 / 4.0) as usize;
+    if m % 2 == 0 {
+        m + 1
+    } else {
+        m
     }
 }
 

@@ -108,7 +108,10 @@ pub struct ParamsSpec {
     /// Exponent elsewhere, in (0, 10] (default 1.3).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub p2: Option<f64>,
-    /// Half width of the corridor W0 around the zigzag (default D/4; below D/2 minus a cell).
+    /// Half width of the corridor W0 around the zigzag (default D/4; below D/2). Where
+    /// the corridor does not fit the DEM's cells (at least a cell wide, below D/2 minus
+    /// a cell), FM² plans on finer cells resampled from the DEM; `grid.planning_cell_size_m`
+    /// in the result says which.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub corridor_radius_m: Option<f64>,
     /// Largest speed of the velocity map W, in (0, 1] (default 0.5).
@@ -128,6 +131,11 @@ pub struct ParamsSpec {
     /// to the larger of the flight level and 4 cells (default a quarter of a cell).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub waypoint_tolerance_m: Option<f64>,
+    /// Steepest climb or descent of the path, in degrees from the horizontal, in
+    /// (0, 90) (default: unbounded but for terrain following's own 70°). The path is
+    /// only ever raised to meet it; `flight_level.max_climb_deg` reports the steepest.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_climb_deg: Option<f64>,
 }
 
 /// Differential Evolution settings (all optional; defaults are the paper's).
