@@ -492,3 +492,77 @@ fn resample(points: &mut Vec<[f64; 3]>, max_step: f64) {
     }
     *points = out;
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A profile of random heights along a wandering track.
+    fn profile(n: usize) -> Vec<[f64; 3]> {
+        let mut state = 12345u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut x, mut y) = (0.0, 0.0);
+        (0..n)
+            .map(|_| {
+                x += 5.0 * next();
+                y += 5.0 * (next() - 0.5);
+                [x, y, 100.0 + 40.0 * next()]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn limiting_the_climb_only_raises_and_meets_the_bound() {
+        let given = profile(400);
+        for pin in [false, true] {
+            let mut p = given.clone();
+            limit_climb(&mut p, 20f64.to_radians().tan(), pin);
+            let top = given.iter().map(|q| q[2]).fold(f64::MIN, f64::max);
+            for (a, b) in given.iter().zip(&p) {
+                assert!(b[2] >= a[2] && b[2] <= top, "{a:?} → {b:?}");
+                assert_eq!((a[0], a[1]), (b[0], b[1]));
+            }
+            let inner = if pin { &p[1..p.len() - 1] } else { &p[..] };
+            assert!(
+                max_climb_deg(inner) <= 20.0 + 1e-9,
+                "{}",
+                max_climb_deg(inner)
+            );
+            // The lowest such profile: each raised point is held up by a neighbour's
+            // bound, so lowering it would break the bound.
+            for k in 1..p.len() - 1 {
+                if p[k][2] > given[k][2] + 1e-9 {
+                    let run = |a: [f64; 3], b: [f64; 3]| (b[0] - a[0]).hypot(b[1] - a[1]);
+                    let held = [k - 1, k + 1].iter().any(|&m| {
+                        (p[m][2] - p[k][2] - 20f64.to_radians().tan() * run(p[m], p[k])).abs()
+                            < 1e-9
+                    });
+                    assert!(held, "point {k} raised for nothing");
+                }
+            }
+            if pin {
+                assert_eq!(p[0], given[0]);
+                assert_eq!(p[p.len() - 1], given[given.len() - 1]);
+            }
+        }
+    }
+
+    #[test]
+    fn the_steepest_step_is_measured_from_the_horizontal() {
+        let p = [
+            [0.0, 0.0, 0.0],
+            [3.0, 4.0, 5.0],
+            [3.0, 4.0, 5.0],
+            [3.0, 4.0, 7.0],
+        ];
+        assert!((max_climb_deg(&p[..2]) - 45.0).abs() < 1e-12);
+        assert_eq!(max_climb_deg(&p[1..3]), 0.0);
+        assert_eq!(max_climb_deg(&p), 90.0);
+        assert_eq!(max_climb_deg(&p[..1]), 0.0);
+    }
+}

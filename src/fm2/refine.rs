@@ -95,3 +95,106 @@ impl PlanningGrid {
         [p[0] + self.offset[0], p[1] + self.offset[1], p[2]]
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::terrain::{synthetic_elevation, SyntheticTerrain};
+
+    fn settings(refine: usize, max_cells: u64) -> Fm2Settings {
+        Fm2Settings {
+            flight_level_m: 10.0,
+            p1: 0.5,
+            p2: 1.3,
+            corridor_radius_m: 10.0,
+            w_max: 0.5,
+            speed_floor: 1e-3,
+            max_cells,
+            refine,
+            max_climb_deg: None,
+        }
+    }
+
+    fn mountains() -> Map {
+        let t = SyntheticTerrain::default();
+        let e = synthetic_elevation(&t);
+        let mut map = Map::new(t.width, t.height, t.layers, t.cell_size_m, 0.0, e).unwrap();
+        map.add_obstacle(Obstacle {
+            polygon: vec![[402.0, 297.0], [431.0, 297.0], [431.0, 318.0]],
+            top_m: map.max_elevation() + 25.0,
+        });
+        map
+    }
+
+    /// The planning map's ground is the DEM's bilinear ground, its free cells lie
+    /// above that ground everywhere over them, and every cell free on the DEM's grid
+    /// is free on the planning grid (finer columns and layers only ever block less).
+    #[test]
+    fn the_planning_grid_has_the_dems_ground_and_no_less_free_space() {
+        let map = mountains();
+        let line = [[300.0, 250.0], [700.0, 330.0], [650.0, 420.0]];
+        let grid = PlanningGrid::around(&map, &line, &settings(3, u64::MAX)).unwrap();
+        let fine = &grid.map;
+        let c = map.cell_size();
+        assert_eq!(grid.factor, 3);
+        assert!((fine.cell_size() - c / 3.0).abs() < 1e-12);
+        // The DEM columns within the corridor radius plus a cell (20 m) of the line's box.
+        assert_eq!(grid.offset, [280.0, 230.0]);
+        let [ex, ey] = fine.extent();
+        let cf = fine.cell_size();
+        let steps = 240;
+        let mut worst = 0.0f64;
+        for a in 0..=steps {
+            for b in 0..=steps {
+                // Inside the outermost planning centres, where the planning map's
+                // ground is interpolated and not held flat.
+                let x = cf / 2.0 + (ex - cf) * a as f64 / steps as f64;
+                let y = cf / 2.0 + (ey - cf) * b as f64 / steps as f64;
+                let [mx, my, _] = grid.to_map([x, y, 0.0]);
+                let g = map.ground(mx, my);
+                worst = worst.max((fine.ground(x, y) - g).abs());
+                let (i, j) = ((x / cf) as usize, (y / cf) as usize);
+                let bottom = fine.datum() + fine.blocked_layers(i, j) as f64 * cf;
+                assert!(
+                    g <= bottom + 1e-9,
+                    "ground {g} above the free cells at {x}, {y}"
+                );
+                let (mi, mj) = ((mx / c) as usize, (my / c) as usize);
+                let coarse_bottom = map.datum() + map.blocked_layers(mi, mj) as f64 * c;
+                assert!(
+                    bottom <= coarse_bottom + 1e-9,
+                    "{x}, {y}: {bottom} > {coarse_bottom}"
+                );
+            }
+        }
+        assert!(worst < 1e-9, "largest ground difference {worst} m");
+        // The obstacle blocks the planning columns under it up to its top's layer.
+        let (i, j) = ((420.0 - grid.offset[0]) / cf, (302.0 - grid.offset[1]) / cf);
+        let top = map.obstacles()[0].top_m;
+        let bottom = fine.blocked_layers(i as usize, j as usize) as f64 * cf + fine.datum();
+        assert!(bottom > top && bottom <= top + cf, "{bottom} vs top {top}");
+    }
+
+    #[test]
+    fn a_planning_grid_over_the_cell_limit_is_refused_naming_the_limit() {
+        let map = mountains();
+        let line = [[300.0, 250.0], [700.0, 330.0]];
+        let Err(err) = PlanningGrid::around(&map, &line, &settings(9, 10_000)) else {
+            panic!("a planning grid over the limit was built");
+        };
+        match err {
+            Fm2Error::TooLarge {
+                cells,
+                limit,
+                cell_m,
+            } => {
+                let cols = Window::around(&map, &line, 20.0);
+                assert_eq!(cells, (cols.shape.nx * cols.shape.ny * 81) as u64);
+                assert_eq!(limit, 10_000);
+                assert!((cell_m - 10.0 / 9.0).abs() < 1e-12);
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(err.to_string().contains("FM² cell limit of 10000"), "{err}");
+    }
+}

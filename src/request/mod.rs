@@ -186,6 +186,25 @@ mod tests {
     }
 
     #[test]
+    fn a_spacing_of_four_cells_plans_on_finer_cells_and_one_past_the_cell_limit_is_refused() {
+        let mut v = flat();
+        v["params"]["band_spacing_m"] = serde_json::json!(40);
+        let req: PlanRequest = from_json(&serde_json::to_vec(&v).unwrap()).unwrap();
+        let p = req.parse(&Limits::default()).unwrap();
+        assert_eq!((p.params.refine, p.params.corridor_radius_m), (3, 10.0));
+        let mut v = flat();
+        v["params"]["band_spacing_m"] = serde_json::json!(0.01);
+        let e = errors_of(v);
+        assert_eq!(e.len(), 1, "{e:?}");
+        assert_eq!(e[0].pointer, "/params/band_spacing_m");
+        assert!(
+            e[0].message
+                .contains("FM² cell limit of 16000000 (--max-fm2-cells)"),
+            "{e:?}"
+        );
+    }
+
+    #[test]
     fn each_bad_value_is_named_by_its_pointer() {
         let mut v = flat();
         v["map"]["elevation_m"] = serde_json::json!(vec![5.0; 299]);
@@ -218,6 +237,11 @@ mod tests {
         let mut v = flat();
         v["params"]["corridor_radius_m"] = serde_json::json!(25);
         assert_eq!(pointer_of(v), "/params/corridor_radius_m");
+        for bad in [0.0, 90.0, -5.0] {
+            let mut v = flat();
+            v["params"]["max_climb_deg"] = serde_json::json!(bad);
+            assert_eq!(pointer_of(v), "/params/max_climb_deg");
+        }
         let mut v = flat();
         v["params"]["angle_range_deg"] = serde_json::json!([89, 1]);
         assert_eq!(pointer_of(v), "/params/angle_range_deg");

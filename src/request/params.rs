@@ -290,3 +290,29 @@ fn de_field_error(e: DeError) -> FieldError {
         other => FieldError::new("/params/de", other.to_string()),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::refinement;
+
+    #[test]
+    fn the_planning_cell_is_the_dems_while_the_corridor_fits_it_and_finer_otherwise() {
+        // The paper's proportions and anything the DEM's cells held before: 1.
+        assert_eq!(refinement(80.0, 20.0, 10.0), 1);
+        assert_eq!(refinement(45.0, 11.25, 10.0), 1);
+        // D = 40 m on 10 m cells: D/8 = 5 m → 10/3 m cells (3 is odd).
+        assert_eq!(refinement(40.0, 10.0, 10.0), 3);
+        // D = 30 m on a 30 m DEM: 3.75 m → 8, made odd: 9, cells of 3.33 m.
+        assert_eq!(refinement(30.0, 7.5, 30.0), 9);
+        // A radius close to D/2 leaves a thin gap between corridors: the cell fits
+        // half of it, (25 − 20) / 2 = 2.5 m → 4, odd: 5.
+        assert_eq!(refinement(50.0, 20.0, 10.0), 5);
+        // A radius under a DEM cell: half of it.
+        assert_eq!(refinement(80.0, 4.0, 10.0), 5);
+        for (d, r, c) in [(40.0, 10.0, 10.0), (30.0, 7.5, 30.0), (50.0, 20.0, 10.0)] {
+            let m = refinement(d, r, c);
+            let cell = c / m as f64;
+            assert!(m % 2 == 1 && cell <= d / 8.0 && r >= cell && r < d / 2.0 - cell);
+        }
+    }
+}

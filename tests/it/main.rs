@@ -15,4 +15,5 @@ mod readme;
 mod replan;
 mod saturation;
 mod shutdown;
+mod spacing;
 mod viewer;
