@@ -508,6 +508,18 @@ fn cases() -> Vec<Case> {
             "/params/corridor_radius_m",
         ),
         invalid(
+            "climb bound of 90°",
+            with(|v| v["params"]["max_climb_deg"] = json!(90)),
+            "/params/max_climb_deg",
+        )
+        .saying("must be in (0, 90) degrees from the horizontal, got 90"),
+        invalid(
+            "corridor radius of D/2",
+            with(|v| v["params"]["corridor_radius_m"] = json!(25)),
+            "/params/corridor_radius_m",
+        )
+        .saying("25 m must be below D/2 (25 m)"),
+        invalid(
             "w_max over 1",
             with(|v| v["params"]["w_max"] = json!(2)),
             "/params/w_max",

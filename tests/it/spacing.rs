@@ -207,3 +207,61 @@ fn a_climb_bound_holds_on_every_step_and_only_raises_the_path() {
         assert!(a[2] >= b[2] - 1e-9);
     }
 }
+
+/// A plan made on a planning grid replans on one too: around a new tower on its
+/// path, back onto the old path, at least L_w/2 above the ground.
+#[test]
+fn a_plan_on_a_planning_grid_replans_around_a_new_tower() {
+    use fm2cover::replan::{replan, NewObstacle, PositionSpec, ReplanRequest};
+    let ex = area(7, 10.0, 40, EXAMPLE, 40.0);
+    let old = run(&ex);
+    let at = |f: f64| old.path[(f * old.path.len() as f64) as usize];
+    let (uav, centre) = (at(0.4), at(0.5));
+    let half = 6.0;
+    let tower = NewObstacle {
+        polygon: vec![
+            [centre[0] - half, centre[1] - half],
+            [centre[0] + half, centre[1] - half],
+            [centre[0] + half, centre[1] + half],
+            [centre[0] - half, centre[1] + half],
+        ],
+        top_m: centre[2] + 60.0,
+        expires_at: None,
+    };
+    let req = ReplanRequest {
+        map: ex.map.clone(),
+        area: ex.area.clone(),
+        params: ex.params.clone(),
+        alpha_deg: old.alpha_deg,
+        position: PositionSpec::Local(uav),
+        progress_m: None,
+        obstacles: vec![tower],
+        plan_id: None,
+        clearance_m: None,
+        max_offset_m: None,
+    };
+    let r = replan(&req, &Limits::default(), &Control::new(), Some(&old)).expect("replans");
+    let path = &r.plan.path;
+    assert_eq!(path[0], uav, "starts at the UAV");
+    assert_eq!(path.last(), old.path.last(), "ends at the goal");
+    assert_eq!(
+        r.plan.grid.planning_cell_size_m,
+        old.grid.planning_cell_size_m
+    );
+    let c = &r.changes;
+    assert!(c.obstacles_used == 1 && c.local_fm2_cells > 0, "{c:?}");
+    assert!(c.added_length_m > 0.0, "{c:?}");
+    eprintln!("replan on the planning grid: {c:?}");
+    let map = map_of(&ex);
+    let inside = |p: &[f64; 3]| {
+        (p[0] - centre[0]).abs() <= half
+            && (p[1] - centre[1]).abs() <= half
+            && p[2] <= centre[2] + 60.0
+    };
+    assert!(!path.iter().any(inside), "a point inside the tower");
+    let lowest = path
+        .iter()
+        .map(|p| p[2] - map.ground(p[0], p[1]))
+        .fold(f64::INFINITY, f64::min);
+    assert!(lowest >= 5.0, "{lowest} m above the ground");
+}
