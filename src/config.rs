@@ -33,6 +33,11 @@ pub const DEFAULT_MAX_FINISHED_JOBS: usize = 256;
 /// Default memory for held plans (MiB): the paper's map takes ~0.3 MiB, the
 /// 2000 × 2000 one ~100 MiB.
 pub const DEFAULT_HELD_PLANS_MIB: usize = 256;
+/// Default memory budget (bytes) of queued, running and finished work, held plans
+/// included: 1 GiB, half the 2 GiB pod limit in deploy/, leaving the rest for the
+/// bodies being read (4 × 64 MiB), the error documents, the runtime and what the
+/// estimates miss (README, Sizing).
+pub const DEFAULT_MEMORY_BUDGET: u64 = 1 << 30;
 
 /// How log lines are written to standard error.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -96,6 +101,11 @@ pub struct Config {
     /// result (0: keep nothing).
     #[arg(long, env = "FM2COVER_HELD_PLANS_MIB", default_value_t = DEFAULT_HELD_PLANS_MIB)]
     pub held_plans_mib: usize,
+    /// Most memory (bytes, or with a unit KiB, MiB, GiB) the queued, running and
+    /// finished work may hold, estimated from its sizes, the held plans' share
+    /// (--held-plans-mib) included; past it a new plan or job is refused (429).
+    #[arg(long, env = "FM2COVER_MEMORY_BUDGET", default_value_t = DEFAULT_MEMORY_BUDGET, value_parser = parse_bytes)]
+    pub memory_budget: u64,
     /// Bearer token required on every /v1 route (unset: no authentication).
     #[arg(long, env = "FM2COVER_TOKEN", hide_env_values = true)]
     pub token: Option<String>,
@@ -138,6 +148,7 @@ impl Default for Config {
             max_de_evaluations: DEFAULT_MAX_DE_EVALUATIONS,
             max_finished_jobs: DEFAULT_MAX_FINISHED_JOBS,
             held_plans_mib: DEFAULT_HELD_PLANS_MIB,
+            memory_budget: DEFAULT_MEMORY_BUDGET,
             token: None,
             metrics_need_token: false,
             cors_origins: Vec::new(),
@@ -167,6 +178,30 @@ impl Config {
             .clone()
             .or_else(host_name)
             .unwrap_or_else(|| uuid::Uuid::new_v4().simple().to_string()[..12].to_string())
+    }
+
+    /// The held plans' share of the memory budget (bytes).
+    pub fn held_plans_bytes(&self) -> usize {
+        self.held_plans_mib.saturating_mul(1 << 20)
+    }
+
+    /// What the memory budget leaves for the jobs and the answered-when-done plans
+    /// once the held plans have their share (bytes).
+    pub fn jobs_memory_bytes(&self) -> usize {
+        usize::try_from(self.memory_budget)
+            .unwrap_or(usize::MAX)
+            .saturating_sub(self.held_plans_bytes())
+    }
+
+    /// An error unless the held plans' share leaves room in the memory budget.
+    pub fn check_memory(&self) -> Result<(), String> {
+        if self.jobs_memory_bytes() == 0 {
+            return Err(format!(
+                "--held-plans-mib {} leaves nothing of --memory-budget {} bytes for plans",
+                self.held_plans_mib, self.memory_budget
+            ));
+        }
+        Ok(())
     }
 
     /// The request limits the planner enforces.
@@ -213,6 +248,33 @@ pub fn parse_timeout(text: &str) -> Result<Duration, String> {
         d if d.is_zero() => Err(format!("{text:?}: a timeout must be longer than 0")),
         d => Ok(d),
     }
+}
+
+/// A size in bytes: a whole number (`1073741824`), or one with a unit `KiB`,
+/// `MiB`, `GiB` (also `Ki`, `Mi`, `Gi`, as in Kubernetes).
+pub fn parse_bytes(text: &str) -> Result<u64, String> {
+    let text = text.trim();
+    let split = text
+        .find(|c: char| !c.is_ascii_digit())
+        .unwrap_or(text.len());
+    let (number, unit) = text.split_at(split);
+    let shift = match unit.trim() {
+        "" => 0,
+        "KiB" | "Ki" => 10,
+        "MiB" | "Mi" => 20,
+        "GiB" | "Gi" => 30,
+        other => {
+            return Err(format!(
+                "{text:?}: unknown unit {other:?} (KiB, MiB or GiB)"
+            ))
+        }
+    };
+    number
+        .parse::<u64>()
+        .ok()
+        .and_then(|n| n.checked_mul(1 << shift))
+        .filter(|&n| n > 0)
+        .ok_or_else(|| format!("{text:?} is not a size in bytes above 0"))
 }
 
 /// A duration: whole seconds (`90`) or a number with a unit `ms`, `s`, `m`, `h`.
@@ -317,6 +379,23 @@ mod tests {
     }
 
     #[test]
+    fn memory_budgets_read_bytes_or_binary_units_and_leave_room_for_plans() {
+        assert_eq!(parse_bytes("1073741824"), Ok(1 << 30));
+        assert_eq!(parse_bytes("1536MiB"), Ok(1536 << 20));
+        assert_eq!(parse_bytes("2Gi"), Ok(2 << 30));
+        assert_eq!(parse_bytes("64 KiB"), Ok(64 << 10));
+        for bad in ["", "0", "1.5GiB", "12 GB", "-1", "99999999999999999999GiB"] {
+            assert!(parse_bytes(bad).is_err(), "{bad:?}");
+        }
+        let c = parse_without_env(&["fm2cover", "--memory-budget", "300MiB"]).unwrap();
+        assert_eq!(c.jobs_memory_bytes(), 44 << 20, "300 MiB less 256 MiB held");
+        assert!(c.check_memory().is_ok());
+        let c = parse_without_env(&["fm2cover", "--memory-budget", "256MiB"]).unwrap();
+        assert!(c.check_memory().is_err());
+        assert_eq!(Config::default().jobs_memory_bytes(), 768 << 20);
+    }
+
+    #[test]
     fn every_flag_has_its_fm2cover_variable() {
         use clap::CommandFactory;
         let command = Cli::command();
@@ -334,6 +413,6 @@ mod tests {
             );
             flags += 1;
         }
-        assert_eq!(flags, 22);
+        assert_eq!(flags, 23);
     }
 }

@@ -18,18 +18,21 @@ pub enum Stage {
     Arrival,
     /// Gradient descent and the path's metrics.
     Path,
+    /// A finished job's plan kept for its replans (the footprints of its path).
+    Hold,
     /// Finished.
     Done,
 }
 
 impl Stage {
     /// Every stage, in pipeline order.
-    pub const ALL: [Stage; 6] = [
+    pub const ALL: [Stage; 7] = [
         Self::Validate,
         Self::De,
         Self::Velocity,
         Self::Arrival,
         Self::Path,
+        Self::Hold,
         Self::Done,
     ];
 
@@ -41,7 +44,8 @@ impl Stage {
             Self::De => (0.02, 0.30),
             Self::Velocity => (0.30, 0.40),
             Self::Arrival => (0.40, 0.90),
-            Self::Path => (0.90, 1.0),
+            Self::Path => (0.90, 0.97),
+            Self::Hold => (0.97, 1.0),
             Self::Done => (1.0, 1.0),
         };
         // `min` keeps a stage's end from rounding past the next one's start.

@@ -8,7 +8,7 @@ use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use crate::jobs::{Failure, JobStatus, Rejected, StoreError, SubmitError};
+use crate::jobs::{Failure, JobStatus, OverBudget, Rejected, StoreError, SubmitError};
 use crate::plan::PlanError;
 use crate::request::{FieldError, InvalidRequest};
 
@@ -72,6 +72,8 @@ pub enum ApiError {
         /// Jobs that may wait.
         capacity: usize,
     },
+    /// The work would not fit the memory budget now (it would with less held).
+    OverBudget(OverBudget),
     /// The service is shutting down.
     ShuttingDown,
     /// The job store cannot answer now (logged with its details).
@@ -102,7 +104,26 @@ impl From<StoreError> for ApiError {
     fn from(e: StoreError) -> Self {
         match e {
             StoreError::Unavailable(what) => Self::StoreUnavailable(what),
+            StoreError::OverBudget(over) => over.into(),
         }
+    }
+}
+
+impl From<OverBudget> for ApiError {
+    /// 429 if it would fit once other work is done; 422 on the map if it never
+    /// would, even with nothing else held.
+    fn from(over: OverBudget) -> Self {
+        if over.never_fits() {
+            return Self::Invalid(vec![FieldError::new(
+                "/map",
+                format!(
+                    "planning this map holds about {} MiB, more than this service's memory budget of {} MiB: use a smaller or coarser map",
+                    over.needed.div_ceil(1 << 20),
+                    over.budget >> 20
+                ),
+            )]);
+        }
+        Self::OverBudget(over)
     }
 }
 
@@ -156,7 +177,7 @@ impl ApiError {
             | Self::TimeLimit(_) => StatusCode::UNPROCESSABLE_ENTITY,
             Self::NotFound(_) | Self::JobNotFound(_) => StatusCode::NOT_FOUND,
             Self::NotReady(_) => StatusCode::CONFLICT,
-            Self::QueueFull { .. } => StatusCode::TOO_MANY_REQUESTS,
+            Self::QueueFull { .. } | Self::OverBudget(_) => StatusCode::TOO_MANY_REQUESTS,
             Self::ShuttingDown | Self::StoreUnavailable(_) => StatusCode::SERVICE_UNAVAILABLE,
             Self::Unauthorized { .. } => StatusCode::UNAUTHORIZED,
             Self::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
@@ -265,6 +286,17 @@ impl ApiError {
                 "Too many plans",
                 format!(
                     "every worker is busy and {capacity} plans are waiting: retry after the Retry-After seconds"
+                ),
+                vec![],
+            ),
+            Self::OverBudget(over) => (
+                "over-memory-budget",
+                "Too much work held",
+                format!(
+                    "this plan would hold about {} MiB and {} MiB of the memory budget of {} MiB are free while other plans run or wait: retry after the Retry-After seconds",
+                    over.needed.div_ceil(1 << 20),
+                    over.free >> 20,
+                    over.budget >> 20
                 ),
                 vec![],
             ),
@@ -438,7 +470,7 @@ impl IntoResponse for ApiError {
             headers.insert(header::CONNECTION, HeaderValue::from_static("close"));
         }
         match self {
-            Self::QueueFull { .. } => {
+            Self::QueueFull { .. } | Self::OverBudget(_) => {
                 headers.insert(header::RETRY_AFTER, RETRY_AFTER_FULL_S.into());
             }
             Self::ShuttingDown => {

@@ -15,9 +15,9 @@ use super::telemetry::record_timings;
 use super::AppState;
 use crate::control::Control;
 use crate::export::Format;
-use crate::jobs::{rfc3339, Deletion, JobInput, JobSnapshot, JobStatus, Planned, Progress};
+use crate::jobs::{budget, rfc3339, Deletion, JobInput, JobSnapshot, JobStatus, Planned, Progress};
 use crate::plan::{plan, validate, PlanResult};
-use crate::request::PlanRequest;
+use crate::request::{Mission, PlanRequest};
 
 /// A queued job.
 #[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
@@ -97,6 +97,43 @@ pub(super) fn planned(
     }
 }
 
+/// A request checked before it is queued, with the bytes of the memory budget its
+/// run holds.
+pub(super) struct Checked {
+    pub request: PlanRequest,
+    pub mission: Mission,
+    pub validate_ms: f64,
+    pub bytes: usize,
+}
+
+/// Check `request` into its mission off the async runtime (building the map is
+/// the heavy part, bounded by the body limit and the cell limits), so that invalid
+/// values are 422 at once with all their pointers; `bytes` estimates what its run
+/// holds from the map's sizes (`fm2`: with an FM² window).
+pub(super) async fn check(
+    request: PlanRequest,
+    limits: crate::request::Limits,
+    fm2: bool,
+) -> Result<Checked, ApiError> {
+    tokio::task::spawn_blocking(move || {
+        let (mission, validate_ms) = validate(&request, &limits, &Control::new())
+            .map_err(|e| ApiError::from(crate::plan::PlanError::from(e)))?;
+        let bytes = if fm2 {
+            budget::run_bytes(&request.map, &mission, &limits)
+        } else {
+            budget::map_bytes(&request.map, &mission)
+        };
+        Ok(Checked {
+            request,
+            mission,
+            validate_ms,
+            bytes,
+        })
+    })
+    .await
+    .map_err(|e| ApiError::Internal(format!("checking a request: {e}")))?
+}
+
 /// What runs the service's jobs: [`planned`] within `limits`.
 pub fn planner(
     limits: crate::request::Limits,
@@ -107,9 +144,11 @@ pub fn planner(
 
 /// Queue a plan.
 ///
-/// The request is read at once (malformed JSON, wrong types and unknown fields are
-/// answered here); its values are checked by the job, whose status then carries
-/// any 422 problem.
+/// The request is read and checked at once: malformed JSON, wrong types, unknown
+/// fields and invalid values (with a pointer for each) are answered here, as by
+/// `/v1/plan`; what is found only while planning (no feasible path, the time limit)
+/// is in the job's status. A job whose estimated memory would not fit the memory
+/// budget is refused (429 while other work holds it).
 #[utoipa::path(
     post, path = "/v1/jobs", tag = "jobs",
     request_body(content = PlanRequest, content_type = "application/json"),
@@ -129,8 +168,8 @@ pub fn planner(
         (status = 408, description = "The body did not arrive within the body timeout", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body over the limit", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "Body not application/json, or compressed (only the identity Content-Encoding is read)", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Wrong type, unknown field or non-finite number", body = Problem, content_type = "application/problem+json"),
-        (status = 429, description = "Queue full; see Retry-After", body = Problem, content_type = "application/problem+json",
+        (status = 422, description = "Invalid values (with pointers): wrong type, unknown field, non-finite number, a value out of range, or a map whose plan would hold more than the whole memory budget", body = Problem, content_type = "application/problem+json"),
+        (status = 429, description = "Queue full, or the memory budget held by other plans; see Retry-After", body = Problem, content_type = "application/problem+json",
             headers(("Retry-After" = u64, description = "Seconds to wait"))),
         (status = 503, description = "Shutting down, or too many bodies being read at once; see Retry-After", body = Problem, content_type = "application/problem+json",
             headers(("Retry-After" = u64, description = "Seconds to wait"))),
@@ -141,7 +180,10 @@ pub async fn submit_job(
     State(app): State<AppState>,
     PlanJson(request): PlanJson,
 ) -> Result<Response, ApiError> {
-    let snapshot = app.jobs.submit(JobInput::plan(request))?;
+    // The mission is dropped: a job's input is data a shared store can keep (the
+    // request, 8 bytes a column, not the parsed map's 24), parsed again on its worker.
+    let Checked { request, bytes, .. } = check(request, app.limits, true).await?;
+    let snapshot = app.jobs.submit(JobInput::with_bytes(request, bytes))?;
     let location = format!("/v1/jobs/{}", snapshot.id);
     Ok((
         StatusCode::ACCEPTED,

@@ -276,6 +276,7 @@ const ANSWER_TIME: Duration = Duration::from_millis(500);
 impl Service {
     /// Bind the address and build the application; must run inside a tokio runtime.
     pub async fn bind(config: &Config) -> anyhow::Result<Self> {
+        config.check_memory().map_err(anyhow::Error::msg)?;
         let jobs = Jobs::new(
             JobSettings::from_config(config),
             jobs::planner(config.limits()),

@@ -6,18 +6,19 @@ use axum::response::Response;
 use super::error::{ApiError, Problem};
 use super::extract::{MissionQuery, PlanJson};
 use super::format::render;
-use super::jobs::planned;
+use super::jobs::check;
 use super::telemetry::record_timings;
 use super::AppState;
 use crate::export::Format;
 use crate::jobs::RunError;
-use crate::plan::{zigzag_request, PlanResult, ZigzagResult};
+use crate::plan::{plan, plan_zigzag, PlanResult, ZigzagResult};
 use crate::request::PlanRequest;
 
 impl From<RunError> for ApiError {
     fn from(e: RunError) -> Self {
         match e {
             RunError::Rejected(r) => r.into(),
+            RunError::OverBudget(o) => o.into(),
             RunError::Failed(f) => f.into(),
             RunError::Cancelled => Self::ShuttingDown,
         }
@@ -40,7 +41,7 @@ impl From<RunError> for ApiError {
         (status = 413, description = "Body over the limit", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "Body not application/json, or compressed (only the identity Content-Encoding is read)", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid values (with pointers), no feasible path, or over the time limit", body = Problem, content_type = "application/problem+json"),
-        (status = 429, description = "Queue full; see Retry-After", body = Problem, content_type = "application/problem+json",
+        (status = 429, description = "Queue full, or the memory budget held by other plans; see Retry-After", body = Problem, content_type = "application/problem+json",
             headers(("Retry-After" = u64, description = "Seconds to wait"))),
         (status = 503, description = "Shutting down, or too many bodies being read at once; see Retry-After", body = Problem, content_type = "application/problem+json",
             headers(("Retry-After" = u64, description = "Seconds to wait"))),
@@ -53,7 +54,18 @@ pub async fn post_plan(
     MissionQuery(mission): MissionQuery,
     PlanJson(request): PlanJson,
 ) -> Result<Response, ApiError> {
-    let result: PlanResult = app.jobs.run(planned(request, app.limits)).await?.result;
+    let limits = app.limits;
+    let checked = check(request, limits, true).await?;
+    let bytes = checked.bytes;
+    let result: PlanResult = app
+        .jobs
+        .run(bytes, move |control| {
+            let mut result = plan(&checked.mission, &limits, control)?;
+            result.timings_ms.add_validate(checked.validate_ms);
+            record_timings("plan", &result.timings_ms);
+            Ok(result)
+        })
+        .await?;
     render(&result, format, &mission)
 }
 
@@ -73,7 +85,7 @@ pub async fn post_plan(
         (status = 413, description = "Body over the limit", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "Body not application/json, or compressed (only the identity Content-Encoding is read)", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid values (with pointers)", body = Problem, content_type = "application/problem+json"),
-        (status = 429, description = "Queue full; see Retry-After", body = Problem, content_type = "application/problem+json",
+        (status = 429, description = "Queue full, or the memory budget held by other plans; see Retry-After", body = Problem, content_type = "application/problem+json",
             headers(("Retry-After" = u64, description = "Seconds to wait"))),
         (status = 503, description = "Shutting down, or too many bodies being read at once; see Retry-After", body = Problem, content_type = "application/problem+json",
             headers(("Retry-After" = u64, description = "Seconds to wait"))),
@@ -86,15 +98,15 @@ pub async fn post_zigzag(
     MissionQuery(mission): MissionQuery,
     PlanJson(request): PlanJson,
 ) -> Result<Response, ApiError> {
-    let limits = app.limits;
+    let checked = check(request, app.limits, false).await?;
+    let bytes = checked.bytes;
     let result: ZigzagResult = app
         .jobs
-        .run(move |control| {
-            let r = zigzag_request(&request, &limits, control);
-            if let Ok(r) = &r {
-                record_timings("zigzag", &r.timings_ms);
-            }
-            r
+        .run(bytes, move |control| {
+            let mut r = plan_zigzag(&checked.mission, control)?;
+            r.timings_ms.add_validate(checked.validate_ms);
+            record_timings("zigzag", &r.timings_ms);
+            Ok(r)
         })
         .await?;
     render(&result, format, &mission)

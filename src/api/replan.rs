@@ -9,6 +9,7 @@ use super::format::render;
 use super::telemetry::record_timings;
 use super::AppState;
 use crate::export::Format;
+use crate::jobs::budget;
 use crate::replan::{invalid_fields, replan, replan_held, ReplanRequest, ReplanResult};
 use crate::request::FieldError;
 
@@ -32,7 +33,7 @@ use crate::request::FieldError;
         (status = 413, description = "Body over the limit", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "Body not application/json, or compressed (only the identity Content-Encoding is read)", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid values, a position in terrain or off the corridor, or an obstacle that closes the corridor (its pointer names it)", body = Problem, content_type = "application/problem+json"),
-        (status = 429, description = "Queue full; see Retry-After", body = Problem, content_type = "application/problem+json",
+        (status = 429, description = "Queue full, or the memory budget held by other plans; see Retry-After", body = Problem, content_type = "application/problem+json",
             headers(("Retry-After" = u64, description = "Seconds to wait"))),
         (status = 503, description = "Shutting down, or too many bodies being read at once; see Retry-After", body = Problem, content_type = "application/problem+json",
             headers(("Retry-After" = u64, description = "Seconds to wait"))),
@@ -46,6 +47,7 @@ pub async fn post_replan(
     ApiJson(request): ApiJson<ReplanRequest>,
 ) -> Result<Response, ApiError> {
     let limits = app.limits;
+    let bytes = budget::replan_bytes(&request.map);
     let held = match request.plan_id.as_deref().map(uuid::Uuid::parse_str) {
         None => None,
         Some(Ok(id)) => {
@@ -60,7 +62,7 @@ pub async fn post_replan(
             // Reported with every other invalid field, which checking needs the map for.
             let mut errors = app
                 .jobs
-                .run(move |_| Ok(invalid_fields(&request, &limits)))
+                .run(bytes, move |_| Ok(invalid_fields(&request, &limits)))
                 .await?;
             errors.push(FieldError::new("/plan_id", "not a job id (a UUID)"));
             return Err(ApiError::Invalid(errors));
@@ -68,7 +70,7 @@ pub async fn post_replan(
     };
     let result: ReplanResult = app
         .jobs
-        .run(move |control| {
+        .run(bytes, move |control| {
             let r = match &held {
                 Some((_, Some(plan))) => replan_held(&request, &limits, control, plan),
                 Some((result, None)) => replan(&request, &limits, control, Some(result)),

@@ -7,6 +7,7 @@ use geo::{
 };
 
 use super::zigzag::{axes, dot, open_ring, Zigzag};
+use crate::control::{Cancelled, Control, Stage};
 
 /// Tolerance of the path simplification before buffering, as a fraction of the
 /// half width: the footprint's edge moves by at most this much, which changes the
@@ -79,15 +80,17 @@ fn covered_fraction(area_poly: &Polygon, area: f64, footprint: &MultiPolygon) ->
     (covered / area).clamp(0.0, 1.0)
 }
 
-/// The footprints of a path's suffixes that start every [`SuffixFootprints::CHUNK`]
-/// points, built once for a held plan so that a replan, whose path is a new head
-/// followed by a suffix of the old path, buffers only its head and makes one union.
+/// The camera footprints of a path's chunks of [`SuffixFootprints::CHUNK`] points,
+/// each clipped to the area, built once for a held plan so that a replan, whose path
+/// is a new head followed by a suffix of the old path, buffers only its head: the
+/// suffix's footprint is the union of the chunks it holds.
 ///
 /// Buffering is the expensive part of [`footprint_coverage`] (in a probe of the
 /// example, buffering half the path took about ten times a union of two halves), so
-/// the whole footprint is never rebuilt for a replan. Each suffix is the union of
-/// the buffered chunks after it, so all of them cost one pass of buffering and one
-/// union per chunk.
+/// the whole footprint is never rebuilt for a replan. The chunks are kept, not the
+/// suffixes: their vertices grow linearly with the path, where one union per suffix
+/// start grows with its square (8.95 GB for a 2048 × 2048 map at D = 41 m). A replan
+/// unites the chunks of its suffix pairwise, as a balanced tree.
 #[derive(Debug, Clone, Default)]
 pub struct SuffixFootprints {
     half_width_m: f64,
@@ -95,43 +98,50 @@ pub struct SuffixFootprints {
     area: Option<(Polygon, f64)>,
     /// Points of the path.
     len: usize,
-    /// `suffixes[j]`: footprint of `path[j * CHUNK..]`, clipped to the area (a replan
-    /// then clips only its head, and makes one union).
-    suffixes: Vec<MultiPolygon>,
+    /// `chunks[j]`: footprint of `path[j * CHUNK..=(j + 1) * CHUNK]`, clipped to the
+    /// area (a replan then clips only its head).
+    chunks: Vec<MultiPolygon>,
 }
 
 impl SuffixFootprints {
     /// Points between the starts of two suffixes.
     pub const CHUNK: usize = 128;
 
-    /// The suffix footprints of `path_xy` over `polygon` for a camera half width.
-    pub fn new(polygon: &[[f64; 2]], path_xy: &[[f64; 2]], half_width_m: f64) -> Self {
+    /// The chunk footprints of `path_xy` over `polygon` for a camera half width,
+    /// reported as [`Stage::Hold`] with a checkpoint per chunk.
+    pub fn new(
+        polygon: &[[f64; 2]],
+        path_xy: &[[f64; 2]],
+        half_width_m: f64,
+        control: &Control,
+    ) -> Result<Self, Cancelled> {
         let len = path_xy.len();
         let area = to_polygon(polygon).map(|p| {
             let a = p.unsigned_area();
             (p, a)
         });
-        let mut suffixes = Vec::new();
+        let mut chunks = Vec::new();
         if let (Some((area_poly, _)), true) = (
             &area,
             half_width_m > 0.0 && half_width_m.is_finite() && len > 0,
         ) {
             let starts = len.div_ceil(Self::CHUNK);
-            suffixes = vec![MultiPolygon::new(Vec::new()); starts];
-            let mut after = MultiPolygon::new(Vec::new());
-            for j in (0..starts).rev() {
+            chunks.reserve_exact(starts);
+            for j in 0..starts {
+                control.checkpoint()?;
+                control.report(Stage::Hold, j as f64 / starts as f64);
                 // Each chunk takes the next one's first point, so no step is left out.
                 let chunk = &path_xy[j * Self::CHUNK..((j + 1) * Self::CHUNK + 1).min(len)];
-                after = union(footprint(chunk, half_width_m), &after);
-                suffixes[j] = area_poly.intersection(&after);
+                chunks.push(area_poly.intersection(&footprint(chunk, half_width_m)));
             }
         }
-        Self {
+        control.report(Stage::Hold, 1.0);
+        Ok(Self {
             half_width_m,
             area,
             len,
-            suffixes,
-        }
+            chunks,
+        })
     }
 
     /// Area and covered fraction of the held polygon (as [`footprint_coverage`]) for
@@ -145,13 +155,13 @@ impl SuffixFootprints {
             return (area, 0.0);
         }
         let shared = shared.min(path_xy.len()).min(self.len);
-        // The first suffix start inside the shared tail; the head runs up to it.
+        // The first chunk start inside the shared tail; the head runs up to it.
         let tail = self.len - shared;
         let j = tail.div_ceil(Self::CHUNK);
-        let Some(suffix) = self.suffixes.get(j) else {
+        if j >= self.chunks.len() {
             let whole = footprint(path_xy, self.half_width_m);
             return (area, covered_fraction(area_poly, area, &whole));
-        };
+        }
         let head_end = path_xy.len() - shared + (j * Self::CHUNK - tail);
         let head = footprint(&path_xy[..=head_end], self.half_width_m);
         let head = if head.0.is_empty() {
@@ -159,17 +169,30 @@ impl SuffixFootprints {
         } else {
             area_poly.intersection(&head)
         };
-        let covered = union(head, suffix).unsigned_area();
+        let covered = union(head, &union_all(&self.chunks[j..])).unsigned_area();
         (area, (covered / area).clamp(0.0, 1.0))
     }
 
     /// Vertices held (for memory accounting: 16 bytes each).
     pub fn vertices(&self) -> usize {
-        self.suffixes
+        self.chunks
             .iter()
             .flat_map(|m| &m.0)
             .map(|p| p.exterior().0.len() + p.interiors().iter().map(|r| r.0.len()).sum::<usize>())
             .sum()
+    }
+}
+
+/// The union of `parts`, pairwise as a balanced tree: each vertex takes part in
+/// about log₂(parts) unions, not in one per part.
+fn union_all(parts: &[MultiPolygon]) -> MultiPolygon {
+    match parts {
+        [] => MultiPolygon::new(Vec::new()),
+        [one] => one.clone(),
+        _ => {
+            let (a, b) = parts.split_at(parts.len() / 2);
+            union(union_all(a), &union_all(b))
+        }
     }
 }
 

@@ -9,6 +9,7 @@ use proptest::prelude::*;
 
 use super::zigzag::{axes, dot};
 use super::*;
+use crate::control::Control;
 use crate::geometry::{dist2, length2};
 
 fn rect(w: f64, h: f64) -> Vec<[f64; 2]> {
@@ -701,7 +702,7 @@ fn suffix_footprints_give_the_coverage_of_a_new_head_on_an_old_tail() {
     }
     let chunk = SuffixFootprints::CHUNK;
     assert!(old.len() > 4 * chunk, "{} points", old.len());
-    let held = SuffixFootprints::new(&poly, &old, 30.0);
+    let held = SuffixFootprints::new(&poly, &old, 30.0, &Control::new()).unwrap();
     for cut in [
         0,
         1,
@@ -730,11 +731,56 @@ fn suffix_footprints_give_the_coverage_of_a_new_head_on_an_old_tail() {
     let (_, f) = held.coverage(&old, old.len());
     assert!((f - footprint_coverage(&poly, &old, 30.0).1).abs() < 1e-3);
     // A degenerate half width covers nothing, as footprint_coverage.
-    let none = SuffixFootprints::new(&poly, &old, 0.0);
+    let none = SuffixFootprints::new(&poly, &old, 0.0, &Control::new()).unwrap();
     assert_eq!(none.coverage(&old, old.len()), (120_000.0, 0.0));
     // A degenerate area: nothing, as footprint_coverage.
-    let flat = SuffixFootprints::new(&[[0.0, 0.0], [1.0, 1.0]], &old, 30.0);
+    let flat =
+        SuffixFootprints::new(&[[0.0, 0.0], [1.0, 1.0]], &old, 30.0, &Control::new()).unwrap();
     assert_eq!(flat.coverage(&old, old.len()), (0.0, 0.0));
+}
+
+/// A dense zigzag over a `w` × 300 m rectangle, a point every 2 m.
+fn dense_zigzag(w: f64) -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
+    let poly = rect(w, 300.0);
+    let line = zigzag(&poly, 0.0, 30.0).polyline(2.0);
+    let mut path = vec![line[0]];
+    for s in line.windows(2) {
+        let steps = (dist2(s[0], s[1]) / 2.0).ceil().max(1.0) as usize;
+        for k in 1..=steps {
+            let t = k as f64 / steps as f64;
+            path.push([
+                s[0][0] + t * (s[1][0] - s[0][0]),
+                s[0][1] + t * (s[1][1] - s[0][1]),
+            ]);
+        }
+    }
+    (poly, path)
+}
+
+#[test]
+fn suffix_footprints_hold_vertices_linear_in_the_path() {
+    // Twice the area, twice the path: the held vertices double (within 25 %), where
+    // a footprint per suffix start would hold four times as many.
+    let (small_poly, small) = dense_zigzag(400.0);
+    let (big_poly, big) = dense_zigzag(800.0);
+    let c = Control::new();
+    let a = SuffixFootprints::new(&small_poly, &small, 15.0, &c)
+        .unwrap()
+        .vertices();
+    let b = SuffixFootprints::new(&big_poly, &big, 15.0, &c)
+        .unwrap()
+        .vertices();
+    let points = big.len() as f64 / small.len() as f64;
+    assert!((1.9..2.1).contains(&points), "{points}");
+    let ratio = b as f64 / a as f64;
+    assert!(
+        ratio < points * 1.25,
+        "{a} → {b} vertices for {points}× the points"
+    );
+    // A cancelled control stops the build at its first chunk.
+    let cancelled = Control::new();
+    cancelled.cancel();
+    assert!(SuffixFootprints::new(&big_poly, &big, 15.0, &cancelled).is_err());
 }
 
 proptest! {

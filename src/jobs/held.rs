@@ -43,6 +43,11 @@ impl HeldPlans {
         self.budget > 0
     }
 
+    /// Whether a plan of `bytes` can be held at all (within the whole budget).
+    pub fn fits(&self, bytes: usize) -> bool {
+        bytes <= self.budget
+    }
+
     /// Hold `plan` for `id`, dropping the oldest plans first to make room; a plan
     /// larger than the whole budget is not held.
     pub fn insert(&self, id: Uuid, plan: HeldPlan) {

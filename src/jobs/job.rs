@@ -108,12 +108,23 @@ pub enum Failure {
 pub struct JobInput {
     /// The plan request, as the client sent it (its values are checked by the run).
     pub request: PlanRequest,
+    /// The most bytes the job holds while queued and running (estimated from its
+    /// sizes, [`super::budget::run_bytes`]), counted against the memory budget.
+    #[serde(default)]
+    pub bytes: usize,
 }
 
 impl JobInput {
-    /// The input of a plan of `request`.
+    /// The input of a plan of `request`, counted as the request's own bytes
+    /// ([`super::budget::request_bytes`]).
     pub fn plan(request: PlanRequest) -> Self {
-        Self { request }
+        let bytes = super::budget::request_bytes(&request.map);
+        Self { request, bytes }
+    }
+
+    /// The input of a plan of `request` that holds at most `bytes` while it runs.
+    pub fn with_bytes(request: PlanRequest, bytes: usize) -> Self {
+        Self { request, bytes }
     }
 }
 

@@ -1,5 +1,6 @@
 //! The job store in this process's memory: a map of jobs, finished ones kept for a
-//! time to live and up to a bounded count.
+//! time to live and up to a bounded count, every job's bytes counted in a
+//! [`Ledger`] (the memory budget).
 
 use std::collections::{HashMap, VecDeque};
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -7,6 +8,7 @@ use std::time::{Duration, Instant};
 
 use uuid::Uuid;
 
+use super::budget::{result_bytes, Ledger, OverBudget};
 use super::clock::Clock;
 use super::job::{JobInput, JobSnapshot, JobStatus, Outcome, Progress};
 use super::store::{Cancel, Claim, Finished, JobStore, Lease, Standing, StoreError};
@@ -21,19 +23,26 @@ pub struct Retention {
     pub max_finished: usize,
 }
 
-/// Jobs in memory. Never fails.
+/// Jobs in memory. Never fails, but refuses a job that would not fit its ledger.
 #[derive(Debug)]
 pub struct MemoryStore {
     inner: Mutex<Inner>,
     retention: Retention,
     clock: Arc<dyn Clock>,
+    ledger: Arc<Ledger>,
 }
+
+/// Bytes a job holds once its input and result are gone (its snapshot).
+const SNAPSHOT_BYTES: usize = 1024;
 
 #[derive(Debug, Default)]
 struct Inner {
     jobs: HashMap<Uuid, Entry>,
     /// Finished jobs, oldest first: eviction by count and by age reads from the front.
     finished: VecDeque<Uuid>,
+    /// Finished jobs dropped to make room for a new one, until [`JobStore::expire`]
+    /// reports them.
+    evicted: Vec<Uuid>,
 }
 
 #[derive(Debug)]
@@ -44,6 +53,9 @@ struct Entry {
     result: Option<Arc<PlanResult>>,
     attempt: u32,
     finished_instant: Option<Instant>,
+    /// Taken from the ledger: the input's run while queued or running, the
+    /// result's once finished.
+    bytes: usize,
 }
 
 impl Entry {
@@ -57,11 +69,64 @@ impl MemoryStore {
     /// An empty store that keeps finished jobs as `retention` says, reading time
     /// from `clock`.
     pub fn new(retention: Retention, clock: Arc<dyn Clock>) -> Self {
+        Self::with_ledger(retention, clock, Ledger::new(usize::MAX))
+    }
+
+    /// [`MemoryStore::new`] whose jobs count their bytes in `ledger`.
+    pub fn with_ledger(retention: Retention, clock: Arc<dyn Clock>, ledger: Arc<Ledger>) -> Self {
         Self {
             inner: Mutex::new(Inner::default()),
             retention,
             clock,
+            ledger,
         }
+    }
+
+    /// Drop `id`, giving back its bytes.
+    fn drop_entry(&self, inner: &mut Inner, id: Uuid) -> Option<Entry> {
+        let e = inner.jobs.remove(&id)?;
+        self.ledger.give(e.bytes);
+        Some(e)
+    }
+
+    /// Let `e` hold `bytes` from now on (what it holds is in memory already).
+    fn recharge(&self, e: &mut Entry, bytes: usize) {
+        self.ledger.give(e.bytes);
+        self.ledger.force_take(bytes);
+        e.bytes = bytes;
+    }
+
+    /// Take `bytes` from the ledger, dropping the oldest finished jobs first if that
+    /// makes room (queued and running ones are never dropped); the dropped ids, or
+    /// why it could not.
+    fn take(&self, inner: &mut Inner, bytes: usize) -> Result<Vec<Uuid>, OverBudget> {
+        let mut evicted = Vec::new();
+        let room = self.ledger.budget().saturating_sub(self.ledger.used());
+        let freeable: usize = inner
+            .finished
+            .iter()
+            .filter_map(|id| inner.jobs.get(id))
+            .map(|e| e.bytes)
+            .sum();
+        if bytes > room.saturating_add(freeable) {
+            return Err(OverBudget {
+                needed: bytes,
+                free: room,
+                budget: self.ledger.budget(),
+            });
+        }
+        while !self.ledger.try_take(bytes) {
+            let Some(old) = inner.finished.pop_front() else {
+                return Err(OverBudget {
+                    needed: bytes,
+                    free: self.ledger.budget().saturating_sub(self.ledger.used()),
+                    budget: self.ledger.budget(),
+                });
+            };
+            self.drop_entry(inner, old);
+            evicted.push(old);
+        }
+        Ok(evicted)
     }
 
     fn inner(&self) -> MutexGuard<'_, Inner> {
@@ -93,7 +158,7 @@ impl MemoryStore {
         let mut evicted = Vec::new();
         while inner.finished.len() > self.retention.max_finished {
             if let Some(old) = inner.finished.pop_front() {
-                inner.jobs.remove(&old);
+                self.drop_entry(inner, old);
                 evicted.push(old);
             }
         }
@@ -113,14 +178,23 @@ impl JobStore for MemoryStore {
             finished_at: None,
             failure: None,
         };
+        let bytes = input.bytes;
+        let mut inner = self.inner();
+        // Finished jobs dropped to make room are gone as if evicted by count: their
+        // held plans (outside the store) go when their ids are next swept.
+        let evicted = self
+            .take(&mut inner, bytes)
+            .map_err(StoreError::OverBudget)?;
+        inner.evicted.extend(evicted);
         let entry = Entry {
             snapshot: snapshot.clone(),
             input: Some(input),
             result: None,
             attempt: 0,
             finished_instant: None,
+            bytes,
         };
-        self.inner().jobs.insert(snapshot.id, entry);
+        inner.jobs.insert(snapshot.id, entry);
         Ok(snapshot)
     }
 
@@ -180,17 +254,23 @@ impl JobStore for MemoryStore {
         };
         let s = &mut e.snapshot;
         s.status = outcome.status();
-        match outcome {
+        let bytes = match outcome {
             Outcome::Succeeded(result) => {
                 s.progress = Progress::done();
+                let bytes = result_bytes(&result);
                 e.result = Some(result);
+                bytes
             }
-            Outcome::Failed(failure) => s.failure = Some(failure),
-            Outcome::Cancelled => {}
-        }
+            Outcome::Failed(failure) => {
+                s.failure = Some(failure);
+                SNAPSHOT_BYTES
+            }
+            Outcome::Cancelled => SNAPSHOT_BYTES,
+        };
         s.finished_at = Some(now);
         e.finished_instant = Some(instant);
         let snapshot = s.clone();
+        self.recharge(e, bytes);
         let evicted = self.retire(&mut inner, lease.id);
         Ok(Finished::Recorded { snapshot, evicted })
     }
@@ -210,6 +290,7 @@ impl JobStore for MemoryStore {
                 e.finished_instant = Some(instant);
                 e.input = None;
                 let snapshot = s.clone();
+                self.recharge(e, SNAPSHOT_BYTES);
                 // From now on it counts among the finished jobs.
                 self.retire(&mut inner, id);
                 Ok(Some(Cancel::Cancelled(snapshot)))
@@ -225,7 +306,7 @@ impl JobStore for MemoryStore {
     fn delete(&self, id: Uuid) -> Result<Option<JobSnapshot>, StoreError> {
         let now = self.clock.instant();
         let mut inner = self.inner();
-        let Some(e) = inner.jobs.remove(&id) else {
+        let Some(e) = self.drop_entry(&mut inner, id) else {
             return Ok(None);
         };
         if e.finished_instant.is_some() {
@@ -237,7 +318,7 @@ impl JobStore for MemoryStore {
     fn expire(&self) -> Result<Vec<Uuid>, StoreError> {
         let now = self.clock.instant();
         let mut inner = self.inner();
-        let mut dropped = Vec::new();
+        let mut dropped = std::mem::take(&mut inner.evicted);
         while let Some(&id) = inner.finished.front() {
             let expired = inner
                 .jobs
@@ -247,10 +328,20 @@ impl JobStore for MemoryStore {
                 break;
             }
             inner.finished.pop_front();
-            inner.jobs.remove(&id);
+            self.drop_entry(&mut inner, id);
             dropped.push(id);
         }
         Ok(dropped)
+    }
+
+    fn make_room(&self, bytes: usize) -> Result<Vec<Uuid>, StoreError> {
+        let mut inner = self.inner();
+        let evicted = self
+            .take(&mut inner, bytes)
+            .map_err(StoreError::OverBudget)?;
+        // Only room was asked for: the bytes are the caller's to take.
+        self.ledger.give(bytes);
+        Ok(evicted)
     }
 
     fn counts(&self) -> Result<Vec<(JobStatus, usize)>, StoreError> {

@@ -8,8 +8,10 @@
 //! - [`runner`]: [`Jobs`], which takes a job from submit to finish and runs the
 //!   answered-when-done plans; [`pool`]: the bounded queue and its workers.
 //! - [`held`]: this replica's cache of plans kept for fast replans.
+//! - [`budget`]: the memory budget's [`Ledger`] and the byte estimates it counts.
 //! - [`clock`]: the time the store reads; [`time`]: RFC 3339 timestamps.
 
+pub mod budget;
 pub mod clock;
 pub mod held;
 pub mod job;
@@ -19,6 +21,7 @@ pub mod runner;
 pub mod store;
 mod time;
 
+pub use budget::{Ledger, OverBudget, Reservation};
 pub use clock::{Clock, ManualClock, SystemClock};
 pub use held::HeldPlans;
 pub use job::{Failure, JobInput, JobSnapshot, JobStatus, Outcome, Planned, Progress};

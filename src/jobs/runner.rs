@@ -18,13 +18,14 @@ use std::time::Duration;
 use tokio::sync::oneshot;
 use uuid::Uuid;
 
+use super::budget::{Ledger, OverBudget, Reservation};
 use super::clock::{Clock, SystemClock};
 use super::held::HeldPlans;
 use super::job::{Failure, JobInput, JobSnapshot, JobStatus, Outcome, Planned, Progress};
 use super::memory::{MemoryStore, Retention};
 use super::pool::{Pool, Rejected};
 use super::store::{Cancel, Claim, Finished, JobStore, Standing, StoreError};
-use crate::control::Control;
+use crate::control::{Control, Stage};
 use crate::plan::{PlanError, PlanResult};
 use crate::replan::HeldPlan;
 
@@ -49,6 +50,10 @@ pub struct JobSettings {
     /// past it, the oldest jobs keep only their result, and a replan of them parses
     /// the map again.
     pub held_bytes: usize,
+    /// Most memory (bytes) the queued, running and finished jobs and the
+    /// answered-when-done runs may hold, besides the held plans (see
+    /// [`super::budget`]): past it, new work is refused.
+    pub memory_bytes: usize,
 }
 
 impl JobSettings {
@@ -60,7 +65,8 @@ impl JobSettings {
             ttl: config.job_ttl,
             max_finished: config.max_finished_jobs,
             time_limit: config.job_time_limit,
-            held_bytes: config.held_plans_mib.saturating_mul(1 << 20),
+            held_bytes: config.held_plans_bytes(),
+            memory_bytes: config.jobs_memory_bytes(),
         }
     }
 
@@ -78,6 +84,8 @@ impl JobSettings {
 pub enum RunError {
     /// Not accepted (queue full, shutting down).
     Rejected(Rejected),
+    /// Not accepted: it would not fit the memory budget.
+    OverBudget(OverBudget),
     /// Ran and failed.
     Failed(Failure),
     /// Cancelled (by shutdown).
@@ -121,6 +129,7 @@ pub struct HeldJob {
 pub struct Jobs {
     pool: Pool,
     store: Arc<dyn JobStore>,
+    ledger: Arc<Ledger>,
     held: HeldPlans,
     clock: Arc<dyn Clock>,
     planner: Arc<Planner>,
@@ -154,20 +163,29 @@ impl Jobs {
         planner: impl Fn(JobInput, &Control) -> Result<Planned, PlanError> + Send + Sync + 'static,
         clock: Arc<dyn Clock>,
     ) -> std::io::Result<Arc<Self>> {
-        let store = MemoryStore::new(settings.retention(), Arc::clone(&clock));
-        Self::with_store(settings, planner, Arc::new(store), clock)
+        let ledger = Ledger::new(settings.memory_bytes);
+        let store = MemoryStore::with_ledger(
+            settings.retention(),
+            Arc::clone(&clock),
+            Arc::clone(&ledger),
+        );
+        Self::with_store(settings, planner, Arc::new(store), ledger, clock)
     }
 
-    /// Jobs kept in `store`, run by `planner`, timed by `clock`.
+    /// Jobs kept in `store`, whose jobs count their bytes in `ledger` (the
+    /// answered-when-done runs count theirs there too), run by `planner`, timed by
+    /// `clock`.
     pub fn with_store(
         settings: JobSettings,
         planner: impl Fn(JobInput, &Control) -> Result<Planned, PlanError> + Send + Sync + 'static,
         store: Arc<dyn JobStore>,
+        ledger: Arc<Ledger>,
         clock: Arc<dyn Clock>,
     ) -> std::io::Result<Arc<Self>> {
         let jobs = Arc::new(Self {
             pool: Pool::new(settings.workers, settings.queue_size)?,
             store,
+            ledger,
             held: HeldPlans::new(settings.held_bytes),
             clock,
             planner: Arc::new(planner),
@@ -240,11 +258,17 @@ impl Jobs {
         metrics::histogram!("fm2cover_queue_wait_seconds").record(waited);
         let (store, flag, progress_lease) =
             (Arc::clone(&self.store), Arc::clone(&cancel), lease.clone());
+        let holding = self.held.enabled();
         let control =
             Control::new()
                 .with_cancel_flag(cancel)
                 .with_progress(move |stage, fraction| {
-                    match store.set_progress(&progress_lease, Progress::new(stage, fraction)) {
+                    // The plan's end is not the job's while its held plan builds.
+                    let progress = match stage {
+                        Stage::Done if holding => Progress::new(Stage::Hold, 0.0),
+                        _ => Progress::new(stage, fraction),
+                    };
+                    match store.set_progress(&progress_lease, progress) {
                         Ok(Standing::Running) => {}
                         Ok(Standing::CancelRequested | Standing::Lost) => {
                             flag.store(true, Ordering::SeqCst);
@@ -254,10 +278,13 @@ impl Jobs {
                     }
                 });
         let planner = Arc::clone(&self.planner);
-        let outcome = match self.guarded(&control, |c| planner(input, c)) {
-            Ok(planned) => Outcome::Succeeded(self.hold(id, planned)),
+        let run = |c: &Control| self.hold(id, planner(input, c)?, c);
+        let outcome = match self.guarded(&control, run) {
+            Ok(result) => Outcome::Succeeded(result),
             Err(RunError::Failed(f)) => Outcome::Failed(f),
-            Err(RunError::Cancelled | RunError::Rejected(_)) => Outcome::Cancelled,
+            Err(RunError::Cancelled | RunError::Rejected(_) | RunError::OverBudget(_)) => {
+                Outcome::Cancelled
+            }
         };
         let status = outcome.status();
         match self.store.finish(&lease, outcome) {
@@ -281,23 +308,36 @@ impl Jobs {
     }
 
     /// Build and hold what replans of a succeeded job reuse, before its result
-    /// shows, so that a replan naming a succeeded job finds it (within the budget).
-    fn hold(&self, id: Uuid, planned: Planned) -> Arc<PlanResult> {
+    /// shows, so that a replan naming a succeeded job finds it: only if its estimate
+    /// fits the budget, and as a stage of the run (progress, cancel, time limit).
+    fn hold(
+        &self,
+        id: Uuid,
+        planned: Planned,
+        control: &Control,
+    ) -> Result<Arc<PlanResult>, PlanError> {
         let Planned { result, keep } = planned;
         let result = Arc::new(result);
-        if let Some((request, problem)) = keep.filter(|_| self.held.enabled()) {
-            let r = Arc::clone(&result);
-            match catch_unwind(AssertUnwindSafe(|| HeldPlan::new(request, problem, r))) {
-                Ok(h) => {
-                    metrics::histogram!("fm2cover_held_plan_build_seconds")
-                        .record(h.build_ms() / 1e3);
-                    self.held.insert(id, h);
-                }
-                // The plan stands; only its replans will parse the map again.
-                Err(_) => tracing::error!(job = %id, "building the held plan panicked"),
-            }
+        let Some((request, mission)) = keep.filter(|_| self.held.enabled()) else {
+            return Ok(result);
+        };
+        let unbuilt = HeldPlan::prepare(request, mission, Arc::clone(&result));
+        let estimate = unbuilt.estimate();
+        if !self.held.fits(estimate) {
+            // The plan stands; only its replans will parse the map again.
+            tracing::info!(job = %id, bytes = estimate, "the held plan would not fit its budget");
+            return Ok(result);
         }
-        result
+        match catch_unwind(AssertUnwindSafe(|| unbuilt.build(control))) {
+            Ok(Ok(h)) => {
+                metrics::histogram!("fm2cover_held_plan_build_seconds").record(h.build_ms() / 1e3);
+                self.held.insert(id, h);
+            }
+            Ok(Err(_)) => return Err(PlanError::Cancelled),
+            // The plan stands; only its replans will parse the map again.
+            Err(_) => tracing::error!(job = %id, "building the held plan panicked"),
+        }
+        Ok(result)
     }
 
     /// Run `work` under the time limit, catching a panic.
@@ -345,12 +385,39 @@ impl Jobs {
         }
     }
 
+    /// `bytes` of the memory budget until the reservation drops, the oldest
+    /// finished jobs giving way if that makes room.
+    fn reserve(&self, bytes: usize) -> Result<Reservation, RunError> {
+        if let Some(r) = self.ledger.reserve(bytes) {
+            return Ok(r);
+        }
+        let over = || OverBudget {
+            needed: bytes,
+            free: self.ledger.budget().saturating_sub(self.ledger.used()),
+            budget: self.ledger.budget(),
+        };
+        match self.store.make_room(bytes) {
+            Ok(evicted) => self.held.remove(&evicted),
+            Err(StoreError::OverBudget(o)) => return Err(RunError::OverBudget(o)),
+            Err(e) => {
+                tracing::warn!(error = %e, "no room made for a run");
+                return Err(RunError::OverBudget(over()));
+            }
+        }
+        self.ledger
+            .reserve(bytes)
+            .ok_or_else(|| RunError::OverBudget(over()))
+    }
+
     /// Run `work` on the pool and wait for it without blocking the runtime
-    /// (the answered-when-done endpoints). Dropping the future cancels the run.
+    /// (the answered-when-done endpoints), holding `bytes` of the memory budget
+    /// from now until it ends. Dropping the future cancels the run.
     pub async fn run<T: Send + 'static>(
         self: &Arc<Self>,
+        bytes: usize,
         work: impl FnOnce(&Control) -> Result<T, PlanError> + Send + 'static,
     ) -> Result<T, RunError> {
+        let reservation = self.reserve(bytes)?;
         let cancel = Arc::new(AtomicBool::new(false));
         let key = self.next_direct.fetch_add(1, Ordering::Relaxed);
         lock(&self.direct).insert(key, Arc::clone(&cancel));
@@ -365,6 +432,8 @@ impl Jobs {
         let flag = Arc::clone(&cancel);
         self.pool
             .try_submit(move || {
+                // Held while the work waits and runs, given back when it ends.
+                let _reservation = reservation;
                 if flag.load(Ordering::SeqCst) {
                     let _ = tx.send(Err(RunError::Cancelled));
                     return;
@@ -532,6 +601,7 @@ mod tests {
             max_finished: 3,
             time_limit: Duration::from_secs(30),
             held_bytes: 64 << 20,
+            memory_bytes: 256 << 20,
         }
     }
 
@@ -583,7 +653,14 @@ mod tests {
         let one = {
             let mission = crate::examples::paper().parse(&Limits::default()).unwrap();
             let result = crate::plan::plan(&mission, &Limits::default(), &Control::new()).unwrap();
-            HeldPlan::new(crate::examples::paper(), mission, Arc::new(result)).bytes()
+            HeldPlan::new(
+                crate::examples::paper(),
+                mission,
+                Arc::new(result),
+                &Control::new(),
+            )
+            .unwrap()
+            .bytes()
         };
         assert!(one > 118 * 87 * 24, "{one} bytes");
         // Room for one and a half: the second job's plan pushes the first one's out.
@@ -712,7 +789,7 @@ mod tests {
         };
         let jobs = Jobs::new(limited, cancelled).unwrap();
         let out = jobs
-            .run(|c: &Control| {
+            .run(0, |c: &Control| {
                 while !c.is_cancelled() {
                     std::thread::sleep(Duration::from_millis(5));
                 }
@@ -725,7 +802,7 @@ mod tests {
                 100
             ))))
         );
-        let ok = jobs.run(|_| Ok::<_, PlanError>(7)).await;
+        let ok = jobs.run(0, |_| Ok::<_, PlanError>(7)).await;
         assert_eq!(ok, Ok(7));
     }
 
@@ -802,6 +879,9 @@ mod tests {
         fn expire(&self) -> Result<Vec<Uuid>, StoreError> {
             Err(StoreError::Unavailable("down".into()))
         }
+        fn make_room(&self, _: usize) -> Result<Vec<Uuid>, StoreError> {
+            Err(StoreError::Unavailable("down".into()))
+        }
         fn counts(&self) -> Result<Vec<(JobStatus, usize)>, StoreError> {
             Err(StoreError::Unavailable("down".into()))
         }
@@ -813,6 +893,7 @@ mod tests {
             settings(),
             kept,
             Arc::new(Unreachable),
+            Ledger::new(1 << 20),
             Arc::new(SystemClock),
         )
         .unwrap();
@@ -827,6 +908,6 @@ mod tests {
         assert_eq!(jobs.get_held(id).unwrap_err(), down);
         assert!(jobs.counts().is_empty());
         // Plans answered when done do not need the store.
-        assert_eq!(jobs.run(|_| Ok::<_, PlanError>(7)).await, Ok(7));
+        assert_eq!(jobs.run(0, |_| Ok::<_, PlanError>(7)).await, Ok(7));
     }
 }

@@ -13,6 +13,7 @@ use std::time::SystemTime;
 
 use uuid::Uuid;
 
+use super::budget::OverBudget;
 use super::job::{JobInput, JobSnapshot, JobStatus, Outcome, Progress};
 use crate::plan::PlanResult;
 
@@ -22,6 +23,11 @@ pub enum StoreError {
     /// The store cannot be reached now; the request may be retried later.
     #[error("the job store is unavailable: {0}")]
     Unavailable(String),
+    /// The job would not fit the memory budget, even with the finished jobs that
+    /// could give way gone (only [`JobStore::create`] and
+    /// [`JobStore::make_room`] answer so).
+    #[error(transparent)]
+    OverBudget(#[from] OverBudget),
 }
 
 /// The right to write a run's progress and outcome, given by [`JobStore::start`].
@@ -99,7 +105,11 @@ impl Cancel {
 /// expired job as gone even before [`expire`](Self::expire) drops it. Unknown ids
 /// give `Ok(None)`.
 pub trait JobStore: Send + Sync {
-    /// Keep a new job, queued, with what it needs to run.
+    /// Keep a new job, queued, with what it needs to run, counting its
+    /// [`JobInput::bytes`] against the memory budget until it finishes (then its
+    /// result's). If they do not fit, the oldest finished jobs give way (reported by
+    /// the next [`expire`](Self::expire)); if that is not enough, nothing changes and
+    /// the answer is [`StoreError::OverBudget`]. Queued and running jobs never give way.
     fn create(&self, input: JobInput) -> Result<JobSnapshot, StoreError>;
 
     /// Take a queued job for running: it becomes running, and its input comes back
@@ -127,8 +137,15 @@ pub trait JobStore: Send + Sync {
     /// going is not stopped by this (cancel it first); its finish is then refused.
     fn delete(&self, id: Uuid) -> Result<Option<JobSnapshot>, StoreError>;
 
-    /// Drop the finished jobs older than the time to live; returns their ids.
+    /// Drop the finished jobs older than the time to live; returns their ids, and
+    /// those of the finished jobs that gave way to new ones since the last call.
     fn expire(&self) -> Result<Vec<Uuid>, StoreError>;
+
+    /// Drop the oldest finished jobs until `bytes` more would fit the memory budget
+    /// (for work held outside the store: the answered-when-done plans), returning
+    /// their ids; [`StoreError::OverBudget`], dropping nothing, if that cannot be
+    /// done.
+    fn make_room(&self, bytes: usize) -> Result<Vec<Uuid>, StoreError>;
 
     /// Jobs kept, by status (every status, in [`JobStatus::ALL`] order).
     fn counts(&self) -> Result<Vec<(JobStatus, usize)>, StoreError>;

@@ -7,14 +7,15 @@ use std::time::Instant;
 use super::along::Along;
 use super::request::ReplanRequest;
 use super::{ms, ARC_STEP_M};
+use crate::control::{Cancelled, Control};
 use crate::coverage;
 use crate::plan::PlanResult;
 use crate::request::{FieldError, Mission, PlanRequest};
 
 /// A finished plan kept for replanning: besides its result, what a replan of it
 /// reuses instead of recomputing (the parsed map, the zigzag, where the old path
-/// runs along it, and the footprints of the old path's suffixes). Built once when a
-/// job ends, before it shows as succeeded.
+/// runs along it, and the footprints of the old path's chunks). Built when a job
+/// ends, before it shows as succeeded, if its [`estimate`](Self::estimate) fits.
 #[derive(Debug)]
 pub struct HeldPlan {
     pub(super) request: PlanRequest,
@@ -29,27 +30,91 @@ pub struct HeldPlan {
     build_ms: f64,
 }
 
+/// Footprint vertices held per point of the path, at most: a chunk's buffer has its
+/// two sides and the round caps; the simplification before buffering leaves fewer
+/// points than the path has. Measured on the example: 0.6 a point (see the test).
+const FOOTPRINT_VERTICES_PER_POINT: usize = 4;
+
+/// A held plan before its footprints: the cheap part (the zigzag, where the path runs
+/// along it), enough to [`estimate`](Self::estimate) what the whole will hold.
+#[derive(Debug)]
+pub struct UnbuiltHeldPlan {
+    request: PlanRequest,
+    mission: Mission,
+    result: Arc<PlanResult>,
+    zigzag: coverage::Zigzag,
+    line: Vec<[f64; 2]>,
+    params: Vec<f64>,
+    started: Instant,
+}
+
+impl UnbuiltHeldPlan {
+    /// The most [`HeldPlan::bytes`] the built plan can hold: what is built so far,
+    /// and the footprints at most [`FOOTPRINT_VERTICES_PER_POINT`] a path point.
+    pub fn estimate(&self) -> usize {
+        fixed_bytes(&self.request, &self.mission)
+            + 16 * self.line.len()
+            + 8 * self.params.len()
+            + 16 * FOOTPRINT_VERTICES_PER_POINT * self.result.path.len()
+    }
+
+    /// Build the footprints (the long part), with a checkpoint of `control` at
+    /// every chunk.
+    pub fn build(self, control: &Control) -> Result<HeldPlan, Cancelled> {
+        let p = &self.mission.params;
+        let xy: Vec<[f64; 2]> = self.result.path.iter().map(|q| [q[0], q[1]]).collect();
+        let footprints = coverage::SuffixFootprints::new(
+            self.mission.area.vertices(),
+            &xy,
+            p.band_spacing_m / 2.0,
+            control,
+        )?;
+        Ok(HeldPlan {
+            build_ms: ms(self.started),
+            request: self.request,
+            mission: self.mission,
+            result: self.result,
+            zigzag: self.zigzag,
+            line: self.line,
+            params: self.params,
+            footprints,
+        })
+    }
+}
+
 impl HeldPlan {
-    /// Keep `result`, planned from `request` (already parsed into `mission`).
-    pub fn new(request: PlanRequest, mission: Mission, result: Arc<PlanResult>) -> Self {
-        let t = Instant::now();
+    /// The cheap part of keeping `result`, planned from `request` (already parsed
+    /// into `mission`): [`UnbuiltHeldPlan::estimate`] then says whether to
+    /// [`build`](UnbuiltHeldPlan::build) the rest.
+    pub fn prepare(
+        request: PlanRequest,
+        mission: Mission,
+        result: Arc<PlanResult>,
+    ) -> UnbuiltHeldPlan {
+        let started = Instant::now();
         let p = &mission.params;
         let zigzag = coverage::zigzag(mission.area.vertices(), result.alpha_deg, p.band_spacing_m);
         let line = zigzag.polyline(ARC_STEP_M);
         let params = Along::new(&line).project_path(&result.path);
-        let xy: Vec<[f64; 2]> = result.path.iter().map(|q| [q[0], q[1]]).collect();
-        let footprints =
-            coverage::SuffixFootprints::new(mission.area.vertices(), &xy, p.band_spacing_m / 2.0);
-        Self {
+        UnbuiltHeldPlan {
             request,
             mission,
             result,
             zigzag,
             line,
             params,
-            footprints,
-            build_ms: ms(t),
+            started,
         }
+    }
+
+    /// Keep `result` whatever it costs ([`prepare`](Self::prepare), then build).
+    pub fn new(
+        request: PlanRequest,
+        mission: Mission,
+        result: Arc<PlanResult>,
+        control: &Control,
+    ) -> Result<Self, Cancelled> {
+        Self::prepare(request, mission, result).build(control)
     }
 
     /// Time it took to build what a replan reuses (ms).
@@ -61,18 +126,21 @@ impl HeldPlan {
     /// each, as in the limits), the request's own grid, the zigzag, the arc lengths
     /// and the footprints.
     pub fn bytes(&self) -> usize {
-        let map = &self.mission.map;
-        let columns = map.width() * map.height();
-        let spec = &self.request.map;
-        let request_grid = spec.elevation_m.as_ref().map_or(0, |e| 8 * e.len())
-            + spec.esri_ascii.as_ref().map_or(0, String::len);
-        24 * columns
-            + request_grid
+        fixed_bytes(&self.request, &self.mission)
             + 16 * self.line.len()
             + 8 * self.params.len()
             + 16 * self.footprints.vertices()
-            + 1024
     }
+}
+
+/// What a held plan holds whatever its path: the map's columns, the request's grid,
+/// and a kilobyte for the rest.
+fn fixed_bytes(request: &PlanRequest, mission: &Mission) -> usize {
+    let map = &mission.map;
+    let spec = &request.map;
+    let request_grid = spec.elevation_m.as_ref().map_or(0, |e| 8 * e.len())
+        + spec.esri_ascii.as_ref().map_or(0, String::len);
+    24 * map.width() * map.height() + request_grid + 1024
 }
 
 /// The old plan a replan starts from.

@@ -33,7 +33,7 @@ use crate::plan::{self, PlanError, PlanResult};
 use crate::request::{FieldError, InvalidRequest, Limits};
 use held::Held;
 
-pub use held::HeldPlan;
+pub use held::{HeldPlan, UnbuiltHeldPlan};
 pub use report::{ReplanChanges, ReplanResult};
 pub use request::{NewObstacle, PositionSpec, ReplanRequest};
 

@@ -250,7 +250,13 @@ fn held() -> &'static HeldPlan {
     HELD.get_or_init(|| {
         let ex = fm2cover::examples::paper();
         let problem = ex.parse(&Limits::default()).unwrap();
-        HeldPlan::new(ex, problem, std::sync::Arc::new(planned().clone()))
+        HeldPlan::new(
+            ex,
+            problem,
+            std::sync::Arc::new(planned().clone()),
+            &fm2cover::control::Control::new(),
+        )
+        .unwrap()
     })
 }
 
@@ -456,5 +462,21 @@ fn a_replan_reports_the_flown_plans_de_and_says_so_when_no_de_ran() {
     assert_eq!(
         fresh.plan.coverage.zigzag_outside_m,
         planned().coverage.zigzag_outside_m
+    );
+}
+
+#[test]
+fn a_held_plans_estimate_bounds_what_it_holds_before_it_is_built() {
+    let ex = fm2cover::examples::paper();
+    let problem = ex.parse(&Limits::default()).unwrap();
+    let result = std::sync::Arc::new(planned().clone());
+    let estimate = HeldPlan::prepare(ex, problem, result).estimate();
+    let bytes = held().bytes();
+    println!("held plan: {bytes} bytes, estimated {estimate} before building");
+    // Never below what is built, and within 3 times of it (the footprints' bound
+    // per path point is loose on purpose).
+    assert!(
+        estimate >= bytes && estimate <= 3 * bytes,
+        "{estimate} for {bytes}"
     );
 }

@@ -22,6 +22,8 @@ pub enum Stage {
     Arrival,
     /// Gradient descent and the path's metrics.
     Path,
+    /// A finished job's plan kept for its replans (the footprints of its path).
+    Hold,
     /// Finished.
     Done,
 }
