@@ -544,4 +544,62 @@ mod tests {
         );
         assert_eq!(store.get(id).unwrap().unwrap().status, JobStatus::Running);
     }
+
+    #[test]
+    fn the_memory_budget_refuses_a_job_that_would_not_fit_and_finished_jobs_give_way() {
+        let clock = Arc::new(ManualClock::new());
+        let retention = Retention {
+            ttl: TTL,
+            max_finished: 8,
+        };
+        let ledger = Ledger::new(10_000);
+        let store = MemoryStore::with_ledger(retention, clock, Arc::clone(&ledger));
+        let sized = |bytes| JobInput::with_bytes(crate::examples::paper(), bytes);
+        // One running, one queued: 8000 of 10000 bytes.
+        let running = store.create(sized(4000)).unwrap().id;
+        let claim = store.start(running).unwrap().unwrap();
+        let queued = store.create(sized(4000)).unwrap().id;
+        assert_eq!(ledger.used(), 8000);
+        // 3000 more would not fit, and nothing finished can give way.
+        let refused = store.create(sized(3000)).unwrap_err();
+        let over = OverBudget {
+            needed: 3000,
+            free: 2000,
+            budget: 10_000,
+        };
+        assert_eq!(refused, StoreError::OverBudget(over));
+        assert_eq!(ledger.used(), 8000, "a refusal takes nothing");
+        assert_eq!(store.counts().unwrap()[0], (JobStatus::Queued, 1));
+        // The run fails: it now holds only its snapshot, and room is back.
+        let failed = Outcome::Failed(Failure::Panicked);
+        store.finish(&claim.lease, failed).unwrap();
+        assert_eq!(ledger.used(), 4000 + SNAPSHOT_BYTES);
+        let third = store.create(sized(3000)).unwrap().id;
+        // 6000 would not fit even with the finished job gone: it stays.
+        assert!(store.create(sized(6000)).is_err());
+        assert!(store.get(running).unwrap().is_some());
+        // 2500 fits once the finished job gives way; the queued ones stay.
+        let id = store.create(sized(2500)).unwrap().id;
+        assert!(
+            store.get(running).unwrap().is_none(),
+            "the finished job gave way"
+        );
+        assert!(store.get(queued).unwrap().is_some() && store.get(third).unwrap().is_some());
+        assert_eq!(ledger.used(), 9500);
+        assert_eq!(
+            store.expire().unwrap(),
+            vec![running],
+            "reported for its held plan"
+        );
+        // A cancel while queued gives its bytes back; so does a delete.
+        store.cancel(id).unwrap();
+        assert_eq!(ledger.used(), 7000 + SNAPSHOT_BYTES);
+        store.delete(id).unwrap();
+        store.delete(queued).unwrap();
+        assert_eq!(ledger.used(), 3000);
+        // make_room frees finished jobs if it must, but takes nothing itself.
+        assert!(store.make_room(7000).unwrap().is_empty());
+        assert_eq!(ledger.used(), 3000);
+        assert!(store.make_room(7001).is_err());
+    }
 }

@@ -848,6 +848,97 @@ mod tests {
         ));
     }
 
+    /// The memory store, recording every progress a run reports.
+    struct Recording {
+        store: MemoryStore,
+        seen: Mutex<Vec<Progress>>,
+    }
+
+    impl JobStore for Recording {
+        fn create(&self, input: JobInput) -> Result<JobSnapshot, StoreError> {
+            self.store.create(input)
+        }
+        fn start(&self, id: Uuid) -> Result<Option<Claim>, StoreError> {
+            self.store.start(id)
+        }
+        fn get(&self, id: Uuid) -> Result<Option<JobSnapshot>, StoreError> {
+            self.store.get(id)
+        }
+        fn result(&self, id: Uuid) -> Result<Option<Arc<PlanResult>>, StoreError> {
+            self.store.result(id)
+        }
+        fn set_progress(&self, lease: &Lease, progress: Progress) -> Result<Standing, StoreError> {
+            lock(&self.seen).push(progress);
+            self.store.set_progress(lease, progress)
+        }
+        fn finish(&self, lease: &Lease, outcome: Outcome) -> Result<Finished, StoreError> {
+            self.store.finish(lease, outcome)
+        }
+        fn cancel(&self, id: Uuid) -> Result<Option<Cancel>, StoreError> {
+            self.store.cancel(id)
+        }
+        fn delete(&self, id: Uuid) -> Result<Option<JobSnapshot>, StoreError> {
+            self.store.delete(id)
+        }
+        fn expire(&self) -> Result<Vec<Uuid>, StoreError> {
+            self.store.expire()
+        }
+        fn make_room(&self, bytes: usize) -> Result<Vec<Uuid>, StoreError> {
+            self.store.make_room(bytes)
+        }
+        fn counts(&self) -> Result<Vec<(JobStatus, usize)>, StoreError> {
+            self.store.counts()
+        }
+    }
+
+    #[tokio::test]
+    async fn a_running_job_shows_the_hold_stage_while_its_held_plan_builds_never_done() {
+        let clock: Arc<dyn Clock> = Arc::new(SystemClock);
+        let store = Arc::new(Recording {
+            store: MemoryStore::new(settings().retention(), Arc::clone(&clock)),
+            seen: Mutex::new(Vec::new()),
+        });
+        let ledger = Ledger::new(usize::MAX);
+        let jobs = Jobs::with_store(settings(), kept, store.clone(), ledger, clock).unwrap();
+        let id = jobs.submit(paper()).unwrap().id;
+        let done = wait_terminal(&jobs, id).await;
+        assert_eq!(done.status, JobStatus::Succeeded);
+        assert_eq!(done.progress, Progress::done(), "done once it has finished");
+        let seen = lock(&store.seen).clone();
+        assert!(
+            seen.iter().all(|p| p.stage != Stage::Done),
+            "a running job never shows done"
+        );
+        let hold: Vec<f64> = seen
+            .iter()
+            .filter(|p| p.stage == Stage::Hold)
+            .map(|p| p.fraction)
+            .collect();
+        assert!(hold.len() > 2, "{seen:?}");
+        assert_eq!((hold[0], *hold.last().unwrap()), (0.0, 1.0));
+        assert!(hold.windows(2).all(|w| w[0] <= w[1]), "{hold:?}");
+        // Overall progress never goes back.
+        assert!(
+            seen.windows(2).all(|w| w[0].overall <= w[1].overall),
+            "{seen:?}"
+        );
+        assert!(jobs.get_held(id).unwrap().unwrap().plan.is_some());
+    }
+
+    #[tokio::test]
+    async fn a_held_plan_whose_estimate_exceeds_its_budget_is_not_built() {
+        let small = JobSettings {
+            held_bytes: 100_000,
+            ..settings()
+        };
+        let jobs = Jobs::new(small, kept).unwrap();
+        let id = jobs.submit(paper()).unwrap().id;
+        let done = wait_terminal(&jobs, id).await;
+        assert_eq!(done.status, JobStatus::Succeeded, "the plan stands");
+        assert!(jobs.get_held(id).unwrap().unwrap().plan.is_none());
+        assert_eq!(jobs.held_bytes(), 0);
+    }
+
     /// A store that never answers, as a shared one may while unreachable.
     struct Unreachable;
 
