@@ -37,6 +37,14 @@ def seconds(text):
     return float(m.group(1)) * scale
 
 
+def size_bytes(text):
+    """A size as Kubernetes or the service writes it: 1073741824, 512Mi, 2Gi, 1GiB."""
+    m = re.fullmatch(r"([0-9]+)\s*(Ki|Mi|Gi|KiB|MiB|GiB)?", str(text).strip())
+    if not m:
+        raise ValueError(f"not a size: {text!r}")
+    return int(m.group(1)) << {None: 0, "Ki": 10, "Mi": 20, "Gi": 30}[(m.group(2) or "").rstrip("B") or None]
+
+
 def port_of(addr):
     return int(addr.rsplit(":", 1)[1])
 
@@ -75,6 +83,9 @@ check(c["readinessProbe"]["httpGet"] == {"path": "/readyz", "port": "http"}, "re
 res = c["resources"]
 check(all(k in res[t] for t in ("requests", "limits") for k in ("cpu", "memory")), "cpu and memory requests and limits")
 check(int(settings["FM2COVER_WORKERS"]) <= int(res["limits"]["cpu"]), "no more workers than the CPU limit")
+budget, limit = size_bytes(settings["FM2COVER_MEMORY_BUDGET"]), size_bytes(res["limits"]["memory"])
+check(budget <= limit // 2 and size_bytes(settings["FM2COVER_HELD_PLANS_MIB"] + "Mi") < budget,
+      f"the memory budget ({budget >> 20} MiB, held plans inside it) is at most half the memory limit ({limit >> 20} MiB)")
 sc, psc = c["securityContext"], pod["spec"]["securityContext"]
 check(sc.get("runAsNonRoot") is True and psc.get("runAsNonRoot") is True, "runAsNonRoot")
 check(psc.get("runAsUser") == image_uid, f"runAsUser is the image's USER {image_uid}")

@@ -614,23 +614,11 @@ async fn invalid_values_are_422_with_the_pointer_of_each_field() {
         .map(|e| e["pointer"].as_str().unwrap())
         .collect();
     assert_eq!(pointers, ["/params/p1", "/params/p2"]);
-    // Through a job: the job fails with the same problem.
+    // Through a job: the same problem at once, and no job.
     let mut v = grid_request();
     v["params"]["flight_level_m"] = json!(500);
-    let id = app.submit(&v).await;
-    let (done, _) = app.wait(&id).await;
-    assert_eq!(done["status"], "failed");
-    assert_eq!(done["error"]["status"], 422);
-    assert_eq!(
-        done["error"]["errors"][0]["pointer"],
-        "/params/flight_level_m"
-    );
-    problem(
-        app.get(&format!("/v1/jobs/{id}/result")).await,
-        409,
-        "not-ready",
-    )
-    .await;
+    let p = problem(app.post_json("/v1/jobs", &v).await, 422, "invalid-request").await;
+    assert_eq!(p["errors"][0]["pointer"], "/params/flight_level_m");
     app.stop().await.unwrap();
 }
 
