@@ -167,6 +167,16 @@ pub(crate) fn grid_request() -> Value {
     })
 }
 
+/// [`grid_request`] with a wall across its corridor up to the top: valid, so a job
+/// of it is accepted, and it fails when planned (422 `infeasible`).
+pub(crate) fn cut_request() -> Value {
+    let mut v = grid_request();
+    v["map"]["obstacles"] = json!([{
+        "polygon": [[95, 0], [105, 0], [105, 150], [95, 150]], "top_m": 1000
+    }]);
+    v
+}
+
 /// Check a problem document and return it.
 pub(crate) async fn problem(r: reqwest::Response, status: u16, kind: &str) -> Value {
     assert_eq!(r.status().as_u16(), status);
@@ -308,9 +318,7 @@ async fn a_cancelled_running_job_ends_cancelled() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn deleting_a_finished_job_removes_it_and_then_every_route_of_it_is_404() {
     let app = spawn_app().await;
-    let mut failing = grid_request();
-    failing["params"]["band_spacing_m"] = json!(0);
-    for body in [grid_request(), failing] {
+    for body in [grid_request(), cut_request()] {
         let id = app.submit(&body).await;
         let (done, _) = app.wait(&id).await;
         assert!(["succeeded", "failed"].contains(&done["status"].as_str().unwrap()));

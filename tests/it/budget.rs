@@ -11,7 +11,7 @@ use fm2cover::request::{Limits, PlanRequest};
 use reqwest::header::RETRY_AFTER;
 use serde_json::{json, Value};
 
-use crate::api::{example, problem, slow_example, spawn_app_with};
+use crate::api::{example, problem, spawn_app_with};
 use crate::shutdown::serve;
 
 /// The bytes a job of `body` counts against the memory budget, as the service
@@ -29,7 +29,7 @@ async fn a_job_with_band_spacing_1_m_on_the_example_is_422_at_once_with_every_po
     let app = spawn_app_with(Config::default()).await;
     let mut v = example();
     v["params"]["band_spacing_m"] = json!(1);
-    v["params"]["p1"] = json!(-1);
+    v["area"]["polygon"] = json!([[250, 180], [610, 140]]);
     let t = Instant::now();
     let p = problem(app.post_json("/v1/jobs", &v).await, 422, "invalid-request").await;
     assert!(t.elapsed() < Duration::from_secs(2), "{:?}", t.elapsed());
@@ -40,7 +40,7 @@ async fn a_job_with_band_spacing_1_m_on_the_example_is_422_at_once_with_every_po
         .map(|e| e["pointer"].as_str().unwrap())
         .collect();
     pointers.sort_unstable();
-    assert_eq!(pointers, ["/params/band_spacing_m", "/params/p1"], "{p}");
+    assert_eq!(pointers, ["/area/polygon", "/params/band_spacing_m"], "{p}");
     // The same request answered when done says the same.
     let direct = problem(app.post_json("/v1/plan", &v).await, 422, "invalid-request").await;
     assert_eq!(direct["errors"], p["errors"]);
@@ -49,7 +49,8 @@ async fn a_job_with_band_spacing_1_m_on_the_example_is_422_at_once_with_every_po
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn work_past_the_memory_budget_gets_429_and_every_accepted_job_finishes() {
-    let slow = slow_example(100, 3000);
+    // A long path: each run lasts most of a second or more, past the submits below.
+    let slow = flat_whole_map(300);
     let one = job_bytes(&slow);
     // Room for two such jobs (one running, one queued), not three.
     let app = spawn_app_with(Config {
@@ -61,9 +62,14 @@ async fn work_past_the_memory_budget_gets_429_and_every_accepted_job_finishes() 
     .await;
     let running = app.submit(&slow).await;
     let queued = app.submit(&slow).await;
-    for path in ["/v1/jobs", "/v1/plan", "/v1/zigzag"] {
+    // The answered-when-done plan counts the same; a zigzag, without FM², would fit.
+    for path in ["/v1/jobs", "/v1/plan"] {
         let r = app.post_json(path, &slow).await;
-        assert!(r.headers().contains_key(RETRY_AFTER), "{path}");
+        assert!(
+            r.headers().contains_key(RETRY_AFTER),
+            "{path}: {}",
+            r.status()
+        );
         let p = problem(r, 429, "over-memory-budget").await;
         let detail = p["detail"].as_str().unwrap();
         assert!(detail.contains("memory budget"), "{path}: {detail}");
@@ -92,7 +98,12 @@ async fn a_plan_larger_than_the_whole_memory_budget_is_422_on_the_map() {
     })
     .await;
     for path in ["/v1/jobs", "/v1/plan"] {
-        let p = problem(app.post_json(path, &example()).await, 422, "invalid-request").await;
+        let p = problem(
+            app.post_json(path, &example()).await,
+            422,
+            "invalid-request",
+        )
+        .await;
         assert_eq!(p["errors"][0]["pointer"], "/map", "{path}: {p}");
         let message = p["errors"][0]["message"].as_str().unwrap();
         assert!(message.contains("memory budget"), "{message}");
@@ -159,15 +170,20 @@ async fn a_job_whose_held_plan_would_not_fit_peaks_within_16_mib_of_its_counted_
     println!("peak RSS {peak} kB, the run estimated at {run} kB; seen {seen:?}");
     // Never done while running; the held plan is estimated at more than 2 MiB and
     // not built, so the peak is the plan's own: what its run counts, and the binary
-    // and runtime (41 MB measured against 29.5 MB counted; 103 MB before).
+    // and runtime (36 MB measured against 29.5 MB counted; 103 MB before).
     assert!(
         !seen.contains(&(json!("running"), json!("done"))),
         "{seen:?}"
     );
     assert!(
-        server.log().contains("the held plan would not fit its budget"),
+        server
+            .log()
+            .contains("the held plan would not fit its budget"),
         "{}",
         server.log()
     );
-    assert!(peak < run + 16 * 1024, "peak {peak} kB for a run of {run} kB");
+    assert!(
+        peak < run + 16 * 1024,
+        "peak {peak} kB for a run of {run} kB"
+    );
 }

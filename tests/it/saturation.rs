@@ -12,7 +12,9 @@ use reqwest::header::RETRY_AFTER;
 use reqwest::StatusCode;
 use serde_json::{json, Value};
 
-use crate::api::{grid_request, problem, slow_example, spawn_app_around, spawn_app_with, TestApp};
+use crate::api::{
+    cut_request, grid_request, problem, slow_example, spawn_app_around, spawn_app_with, TestApp,
+};
 
 /// Poll `/readyz` until `ok` holds for it (at most 20 s).
 async fn until_ready(app: &TestApp, ok: impl Fn(&Value) -> bool) -> Value {
@@ -170,10 +172,9 @@ async fn the_job_store_keeps_at_most_its_bound_and_drops_finished_jobs_after_the
     )
     .unwrap();
     let app = spawn_app_around(config, jobs).await;
-    // 40 jobs that fail at once (an invalid value), on one worker: FIFO, so the
-    // last submitted is the last to finish.
-    let mut bad = grid_request();
-    bad["params"]["band_spacing_m"] = json!(0);
+    // 40 jobs that fail soon (a wall cuts the corridor), on one worker: FIFO, so
+    // the last submitted is the last to finish.
+    let bad = cut_request();
     let mut ids = Vec::new();
     for _ in 0..40 {
         ids.push(app.submit(&bad).await);
