@@ -31,6 +31,12 @@ impl Ledger {
         self.used.lock().unwrap_or_else(|e| e.into_inner())
     }
 
+    /// Publish `used` (under the lock, so that the gauge ends at the last value).
+    fn publish(&self, used: usize) {
+        metrics::gauge!("fm2cover_memory_used_bytes").set(used as f64);
+        metrics::gauge!("fm2cover_memory_budget_bytes").set(self.budget as f64);
+    }
+
     /// The budget (bytes).
     pub fn budget(&self) -> usize {
         self.budget
@@ -46,6 +52,7 @@ impl Ledger {
         let mut used = self.used_mut();
         if bytes <= self.budget.saturating_sub(*used) {
             *used += bytes;
+            self.publish(*used);
             true
         } else {
             false
@@ -57,12 +64,14 @@ impl Ledger {
     pub fn force_take(&self, bytes: usize) {
         let mut used = self.used_mut();
         *used = used.saturating_add(bytes);
+        self.publish(*used);
     }
 
     /// Give back `bytes` taken before.
     pub fn give(&self, bytes: usize) {
         let mut used = self.used_mut();
         *used = used.saturating_sub(bytes);
+        self.publish(*used);
     }
 
     /// Take `bytes` as a [`Reservation`] that gives them back when dropped.

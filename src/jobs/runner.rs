@@ -263,9 +263,11 @@ impl Jobs {
             Control::new()
                 .with_cancel_flag(cancel)
                 .with_progress(move |stage, fraction| {
-                    // The plan's end is not the job's while its held plan builds.
+                    // The plan's end is not the job's: its held plan may build
+                    // next, and it shows done only once it has finished.
                     let progress = match stage {
                         Stage::Done if holding => Progress::new(Stage::Hold, 0.0),
+                        Stage::Done => Progress::new(Stage::Path, 1.0),
                         _ => Progress::new(stage, fraction),
                     };
                     match store.set_progress(&progress_lease, progress) {

@@ -1094,6 +1094,7 @@ async fn metrics_show_the_request_counter_and_stage_histogram_after_a_plan() {
     );
     assert!(text.contains("fm2cover_queue_depth"));
     assert!(text.contains(r#"fm2cover_jobs{status="succeeded"}"#));
+    assert!(text.contains("fm2cover_memory_used_bytes"));
     app.stop().await.unwrap();
 }
 
