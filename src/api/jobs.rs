@@ -1,5 +1,7 @@
 //! `/v1/jobs`: queue a plan, follow it, fetch its result, cancel it.
 
+use std::sync::Arc;
+
 use axum::extract::State;
 use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
@@ -107,15 +109,22 @@ pub(super) struct Checked {
 }
 
 /// Check `request` into its mission off the async runtime (building the map is
-/// the heavy part, bounded by the body limit and the cell limits), so that invalid
-/// values are 422 at once with all their pointers; `bytes` estimates what its run
-/// holds from the map's sizes (`fm2`: with an FM² window).
+/// the heavy part, bounded by the body limit and the cell limits, and as many at
+/// once as there are workers), so that invalid values are 422 at once with all
+/// their pointers; `bytes` estimates what its run holds from the map's sizes
+/// (`fm2`: with an FM² window).
 pub(super) async fn check(
+    app: &AppState,
     request: PlanRequest,
-    limits: crate::request::Limits,
     fm2: bool,
 ) -> Result<Checked, ApiError> {
+    let limits = app.limits;
+    let permit = Arc::clone(&app.checks)
+        .acquire_owned()
+        .await
+        .map_err(|_| ApiError::ShuttingDown)?;
     tokio::task::spawn_blocking(move || {
+        let _permit = permit;
         let (mission, validate_ms) = validate(&request, &limits, &Control::new())
             .map_err(|e| ApiError::from(crate::plan::PlanError::from(e)))?;
         let bytes = if fm2 {
@@ -182,7 +191,7 @@ pub async fn submit_job(
 ) -> Result<Response, ApiError> {
     // The mission is dropped: a job's input is data a shared store can keep (the
     // request, 8 bytes a column, not the parsed map's 24), parsed again on its worker.
-    let Checked { request, bytes, .. } = check(request, app.limits, true).await?;
+    let Checked { request, bytes, .. } = check(&app, request, true).await?;
     let snapshot = app.jobs.submit(JobInput::with_bytes(request, bytes))?;
     let location = format!("/v1/jobs/{}", snapshot.id);
     Ok((

@@ -68,6 +68,10 @@ pub struct AppState {
     pub shutting_down: Arc<AtomicBool>,
     /// This replica's id: jobs live in its memory only (see [`REPLICA_HEADER`]).
     pub replica: Arc<str>,
+    /// Requests being checked before they are queued, at most one a worker: each
+    /// builds its map off the runtime, outside the memory budget, so their count is
+    /// bounded as the planning workers' is.
+    pub checks: Arc<tokio::sync::Semaphore>,
 }
 
 impl AppState {
@@ -88,6 +92,7 @@ impl AppState {
             ),
             shutting_down: Arc::new(AtomicBool::new(false)),
             replica: Arc::from(config.replica()),
+            checks: Arc::new(tokio::sync::Semaphore::new(config.worker_count())),
         }
     }
 }

@@ -55,7 +55,7 @@ pub async fn post_plan(
     PlanJson(request): PlanJson,
 ) -> Result<Response, ApiError> {
     let limits = app.limits;
-    let checked = check(request, limits, true).await?;
+    let checked = check(&app, request, true).await?;
     let bytes = checked.bytes;
     let result: PlanResult = app
         .jobs
@@ -98,7 +98,7 @@ pub async fn post_zigzag(
     MissionQuery(mission): MissionQuery,
     PlanJson(request): PlanJson,
 ) -> Result<Response, ApiError> {
-    let checked = check(request, app.limits, false).await?;
+    let checked = check(&app, request, false).await?;
     let bytes = checked.bytes;
     let result: ZigzagResult = app
         .jobs
