@@ -18,13 +18,14 @@ use std::time::Duration;
 use tokio::sync::oneshot;
 use uuid::Uuid;
 
+use super::budget::{Ledger, OverBudget, Reservation};
 use super::clock::{Clock, SystemClock};
 use super::held::HeldPlans;
 use super::job::{Failure, JobInput, JobSnapshot, JobStatus, Outcome, Planned, Progress};
 use super::memory::{MemoryStore, Retention};
 use super::pool::{Pool, Rejected};
 use super::store::{Cancel, Claim, Finished, JobStore, Standing, StoreError};
-use crate::control::Control;
+use crate::control::{Control, Stage};
 use crate::plan::{PlanError, PlanResult};
 use crate::replan::HeldPlan;
 
@@ -49,6 +50,10 @@ pub struct JobSettings {
     /// past it, the oldest jobs keep only their result, and a replan of them parses
     /// the map again.
     pub held_bytes: usize,
+    /// Most memory (bytes) the queued, running and finished jobs and the
+    /// answered-when-done runs may hold, besides the held plans (see
+    /// [`super::budget`]): past it, new work is refused.
+    pub memory_bytes: usize,
 }
 
 impl JobSettings {
@@ -60,7 +65,8 @@ impl JobSettings {
             ttl: config.job_ttl,
             max_finished: config.max_finished_jobs,
             time_limit: config.job_time_limit,
-            held_bytes: config.held_plans_mib.saturating_mul(1 << 20),
+            held_bytes: config.held_plans_bytes(),
+            memory_bytes: config.jobs_memory_bytes(),
         }
     }
 
@@ -78,6 +84,8 @@ impl JobSettings {
 pub enum RunError {
     /// Not accepted (queue full, shutting down).
     Rejected(Rejected),
+    /// Not accepted: it would not fit the memory budget.
+    OverBudget(OverBudget),
     /// Ran and failed.
     Failed(Failure),
     /// Cancelled (by shutdown).
@@ -121,6 +129,7 @@ pub struct HeldJob {
 pub struct Jobs {
     pool: Pool,
     store: Arc<dyn JobStore>,
+    ledger: Arc<Ledger>,
     held: HeldPlans,
     clock: Arc<dyn Clock>,
     planner: Arc<Planner>,
@@ -154,20 +163,29 @@ impl Jobs {
         planner: impl Fn(JobInput, &Control) -> Result<Planned, PlanError> + Send + Sync + 'static,
         clock: Arc<dyn Clock>,
     ) -> std::io::Result<Arc<Self>> {
-        let store = MemoryStore::new(settings.retention(), Arc::clone(&clock));
-        Self::with_store(settings, planner, Arc::new(store), clock)
+        let ledger = Ledger::new(settings.memory_bytes);
+        let store = MemoryStore::with_ledger(
+            settings.retention(),
+            Arc::clone(&clock),
+            Arc::clone(&ledger),
+        );
+        Self::with_store(settings, planner, Arc::new(store), ledger, clock)
     }
 
-    /// Jobs kept in `store`, run by `planner`, timed by `clock`.
+    /// Jobs kept in `store`, whose jobs count their bytes in `ledger` (the
+    /// answered-when-done runs count theirs there too), run by `planner`, timed by
+    /// `clock`.
     pub fn with_store(
         settings: JobSettings,
         planner: impl Fn(JobInput, &Control) -> Result<Planned, PlanError> + Send + Sync + 'static,
         store: Arc<dyn JobStore>,
+        ledger: Arc<Ledger>,
         clock: Arc<dyn Clock>,
     ) -> std::io::Result<Arc<Self>> {
         let jobs = Arc::new(Self {
             pool: Pool::new(settings.workers, settings.queue_size)?,
             store,
+            ledger,
             held: HeldPlans::new(settings.held_bytes),
             clock,
             planner: Arc::new(planner),
@@ -240,11 +258,19 @@ impl Jobs {
         metrics::histogram!("fm2cover_queue_wait_seconds").record(waited);
         let (store, flag, progress_lease) =
             (Arc::clone(&self.store), Arc::clone(&cancel), lease.clone());
+        let holding = self.held.enabled();
         let control =
             Control::new()
                 .with_cancel_flag(cancel)
                 .with_progress(move |stage, fraction| {
-                    match store.set_progress(&progress_lease, Progress::new(stage, fraction)) {
+                    // The plan's end is not the job's: its held plan may build
+                    // next, and it shows done only once it has finished.
+                    let progress = match stage {
+                        Stage::Done if holding => Progress::new(Stage::Hold, 0.0),
+                        Stage::Done => Progress::new(Stage::Path, 1.0),
+                        _ => Progress::new(stage, fraction),
+                    };
+                    match store.set_progress(&progress_lease, progress) {
                         Ok(Standing::Running) => {}
                         Ok(Standing::CancelRequested | Standing::Lost) => {
                             flag.store(true, Ordering::SeqCst);
@@ -254,10 +280,13 @@ impl Jobs {
                     }
                 });
         let planner = Arc::clone(&self.planner);
-        let outcome = match self.guarded(&control, |c| planner(input, c)) {
-            Ok(planned) => Outcome::Succeeded(self.hold(id, planned)),
+        let run = |c: &Control| self.hold(id, planner(input, c)?, c);
+        let outcome = match self.guarded(&control, run) {
+            Ok(result) => Outcome::Succeeded(result),
             Err(RunError::Failed(f)) => Outcome::Failed(f),
-            Err(RunError::Cancelled | RunError::Rejected(_)) => Outcome::Cancelled,
+            Err(RunError::Cancelled | RunError::Rejected(_) | RunError::OverBudget(_)) => {
+                Outcome::Cancelled
+            }
         };
         let status = outcome.status();
         match self.store.finish(&lease, outcome) {
@@ -281,23 +310,36 @@ impl Jobs {
     }
 
     /// Build and hold what replans of a succeeded job reuse, before its result
-    /// shows, so that a replan naming a succeeded job finds it (within the budget).
-    fn hold(&self, id: Uuid, planned: Planned) -> Arc<PlanResult> {
+    /// shows, so that a replan naming a succeeded job finds it: only if its estimate
+    /// fits the budget, and as a stage of the run (progress, cancel, time limit).
+    fn hold(
+        &self,
+        id: Uuid,
+        planned: Planned,
+        control: &Control,
+    ) -> Result<Arc<PlanResult>, PlanError> {
         let Planned { result, keep } = planned;
         let result = Arc::new(result);
-        if let Some((request, problem)) = keep.filter(|_| self.held.enabled()) {
-            let r = Arc::clone(&result);
-            match catch_unwind(AssertUnwindSafe(|| HeldPlan::new(request, problem, r))) {
-                Ok(h) => {
-                    metrics::histogram!("fm2cover_held_plan_build_seconds")
-                        .record(h.build_ms() / 1e3);
-                    self.held.insert(id, h);
-                }
-                // The plan stands; only its replans will parse the map again.
-                Err(_) => tracing::error!(job = %id, "building the held plan panicked"),
-            }
+        let Some((request, mission)) = keep.filter(|_| self.held.enabled()) else {
+            return Ok(result);
+        };
+        let unbuilt = HeldPlan::prepare(request, mission, Arc::clone(&result));
+        let estimate = unbuilt.estimate();
+        if !self.held.fits(estimate) {
+            // The plan stands; only its replans will parse the map again.
+            tracing::info!(job = %id, bytes = estimate, "the held plan would not fit its budget");
+            return Ok(result);
         }
-        result
+        match catch_unwind(AssertUnwindSafe(|| unbuilt.build(control))) {
+            Ok(Ok(h)) => {
+                metrics::histogram!("fm2cover_held_plan_build_seconds").record(h.build_ms() / 1e3);
+                self.held.insert(id, h);
+            }
+            Ok(Err(_)) => return Err(PlanError::Cancelled),
+            // The plan stands; only its replans will parse the map again.
+            Err(_) => tracing::error!(job = %id, "building the held plan panicked"),
+        }
+        Ok(result)
     }
 
     /// Run `work` under the time limit, catching a panic.
@@ -345,12 +387,39 @@ impl Jobs {
         }
     }
 
+    /// `bytes` of the memory budget until the reservation drops, the oldest
+    /// finished jobs giving way if that makes room.
+    fn reserve(&self, bytes: usize) -> Result<Reservation, RunError> {
+        if let Some(r) = self.ledger.reserve(bytes) {
+            return Ok(r);
+        }
+        let over = || OverBudget {
+            needed: bytes,
+            free: self.ledger.budget().saturating_sub(self.ledger.used()),
+            budget: self.ledger.budget(),
+        };
+        match self.store.make_room(bytes) {
+            Ok(evicted) => self.held.remove(&evicted),
+            Err(StoreError::OverBudget(o)) => return Err(RunError::OverBudget(o)),
+            Err(e) => {
+                tracing::warn!(error = %e, "no room made for a run");
+                return Err(RunError::OverBudget(over()));
+            }
+        }
+        self.ledger
+            .reserve(bytes)
+            .ok_or_else(|| RunError::OverBudget(over()))
+    }
+
     /// Run `work` on the pool and wait for it without blocking the runtime
-    /// (the answered-when-done endpoints). Dropping the future cancels the run.
+    /// (the answered-when-done endpoints), holding `bytes` of the memory budget
+    /// from now until it ends. Dropping the future cancels the run.
     pub async fn run<T: Send + 'static>(
         self: &Arc<Self>,
+        bytes: usize,
         work: impl FnOnce(&Control) -> Result<T, PlanError> + Send + 'static,
     ) -> Result<T, RunError> {
+        let reservation = self.reserve(bytes)?;
         let cancel = Arc::new(AtomicBool::new(false));
         let key = self.next_direct.fetch_add(1, Ordering::Relaxed);
         lock(&self.direct).insert(key, Arc::clone(&cancel));
@@ -365,6 +434,8 @@ impl Jobs {
         let flag = Arc::clone(&cancel);
         self.pool
             .try_submit(move || {
+                // Held while the work waits and runs, given back when it ends.
+                let _reservation = reservation;
                 if flag.load(Ordering::SeqCst) {
                     let _ = tx.send(Err(RunError::Cancelled));
                     return;
@@ -517,316 +588,4 @@ fn spawn_sweeper(jobs: Weak<Jobs>, ttl: Duration) {
 }
 
 #[cfg(test)]
-mod tests {
-    use std::collections::VecDeque;
-
-    use super::*;
-    use crate::jobs::{Lease, ManualClock};
-    use crate::request::Limits;
-
-    fn settings() -> JobSettings {
-        JobSettings {
-            workers: 1,
-            queue_size: 4,
-            ttl: Duration::from_secs(60),
-            max_finished: 3,
-            time_limit: Duration::from_secs(30),
-            held_bytes: 64 << 20,
-        }
-    }
-
-    type Step = Box<dyn FnOnce(JobInput, &Control) -> Result<Planned, PlanError> + Send>;
-
-    /// A planner that takes the next of `steps` for each run: with one worker, the
-    /// runs come in the order of submission.
-    fn scripted(
-        steps: Vec<Step>,
-    ) -> impl Fn(JobInput, &Control) -> Result<Planned, PlanError> + Send + Sync {
-        let steps = Mutex::new(VecDeque::from(steps));
-        move |input, control| {
-            let step = lock(&steps).pop_front().expect("a step for each run");
-            step(input, control)
-        }
-    }
-
-    fn cancelled(_: JobInput, _: &Control) -> Result<Planned, PlanError> {
-        Err(PlanError::Cancelled)
-    }
-
-    /// The plan of the input, kept for replans.
-    fn kept(input: JobInput, c: &Control) -> Result<Planned, PlanError> {
-        let mission = input.request.parse(&Limits::default())?;
-        let result = crate::plan::plan(&mission, &Limits::default(), c)?;
-        Ok(Planned {
-            result,
-            keep: Some((input.request, mission)),
-        })
-    }
-
-    fn paper() -> JobInput {
-        JobInput::plan(crate::examples::paper())
-    }
-
-    async fn wait_terminal(jobs: &Jobs, id: Uuid) -> JobSnapshot {
-        for _ in 0..500 {
-            let s = jobs.get(id).unwrap().expect("known");
-            if s.status.is_terminal() {
-                return s;
-            }
-            tokio::time::sleep(Duration::from_millis(10)).await;
-        }
-        panic!("job {id} did not finish");
-    }
-
-    #[tokio::test]
-    async fn held_plans_stay_within_their_memory_budget_and_leave_with_their_jobs() {
-        let one = {
-            let mission = crate::examples::paper().parse(&Limits::default()).unwrap();
-            let result = crate::plan::plan(&mission, &Limits::default(), &Control::new()).unwrap();
-            HeldPlan::new(crate::examples::paper(), mission, Arc::new(result)).bytes()
-        };
-        assert!(one > 118 * 87 * 24, "{one} bytes");
-        // Room for one and a half: the second job's plan pushes the first one's out.
-        let steps: Vec<Step> = vec![
-            Box::new(kept),
-            Box::new(kept),
-            Box::new(cancelled),
-            Box::new(cancelled),
-            Box::new(cancelled),
-        ];
-        let budget = JobSettings {
-            held_bytes: one + one / 2,
-            ..settings()
-        };
-        let jobs = Jobs::new(budget, scripted(steps)).unwrap();
-        let a = jobs.submit(paper()).unwrap().id;
-        wait_terminal(&jobs, a).await;
-        let held = jobs.get_held(a).unwrap().unwrap();
-        assert_eq!(held.snapshot.status, JobStatus::Succeeded);
-        assert!(held.plan.is_some(), "held as soon as it shows as succeeded");
-        assert_eq!(jobs.held_bytes(), one);
-        let b = jobs.submit(paper()).unwrap().id;
-        wait_terminal(&jobs, b).await;
-        let a_now = jobs.get_held(a).unwrap().unwrap();
-        assert!(a_now.plan.is_none(), "the oldest gave way");
-        assert!(a_now.result.is_some(), "its result stays");
-        assert!(jobs.get_held(b).unwrap().unwrap().plan.is_some());
-        assert_eq!(jobs.held_bytes(), one);
-        // Three more finished jobs evict b (3 kept): its bytes go with it.
-        for _ in 0..3 {
-            let s = jobs.submit(paper()).unwrap();
-            wait_terminal(&jobs, s.id).await;
-        }
-        assert!(jobs.get(b).unwrap().is_none());
-        assert_eq!(jobs.held_bytes(), 0);
-        // A budget of 0 keeps nothing.
-        let no_budget = JobSettings {
-            held_bytes: 0,
-            ..settings()
-        };
-        let none = Jobs::new(no_budget, kept).unwrap();
-        let c = none.submit(paper()).unwrap().id;
-        wait_terminal(&none, c).await;
-        assert!(none.get_held(c).unwrap().unwrap().plan.is_none());
-        assert_eq!(none.held_bytes(), 0);
-    }
-
-    #[tokio::test]
-    async fn a_panic_fails_its_job_and_the_next_job_succeeds() {
-        let steps: Vec<Step> = vec![
-            Box::new(|_, _| panic!("a bug in the planner")),
-            Box::new(kept),
-        ];
-        let jobs = Jobs::new(settings(), scripted(steps)).unwrap();
-        let bad = jobs.submit(paper()).unwrap();
-        let good = jobs.submit(paper()).unwrap();
-        let bad = wait_terminal(&jobs, bad.id).await;
-        assert_eq!(bad.status, JobStatus::Failed);
-        assert_eq!(bad.failure, Some(Failure::Panicked));
-        let good = wait_terminal(&jobs, good.id).await;
-        assert_eq!(good.status, JobStatus::Succeeded);
-        assert_eq!(jobs.result(good.id).unwrap().unwrap().de.evaluations, 600);
-        assert_eq!(good.progress.overall, 1.0);
-    }
-
-    #[tokio::test]
-    async fn finished_jobs_are_bounded_in_count_and_age() {
-        let clock = Arc::new(ManualClock::new());
-        let ttl = Duration::from_millis(300);
-        let short = JobSettings { ttl, ..settings() };
-        let jobs = Jobs::with_clock(short, cancelled, clock.clone()).unwrap();
-        let mut ids = Vec::new();
-        for _ in 0..5 {
-            let s = jobs.submit(paper()).unwrap();
-            ids.push(s.id);
-            wait_terminal(&jobs, s.id).await;
-        }
-        // Only the 3 newest are kept.
-        assert!(jobs.get(ids[0]).unwrap().is_none() && jobs.get(ids[1]).unwrap().is_none());
-        assert!(ids[2..].iter().all(|id| jobs.get(*id).unwrap().is_some()));
-        clock.advance(ttl - Duration::from_millis(1));
-        assert!(ids[2..].iter().all(|id| jobs.get(*id).unwrap().is_some()));
-        clock.advance(Duration::from_millis(1));
-        assert!(
-            ids.iter().all(|id| jobs.get(*id).unwrap().is_none()),
-            "expired"
-        );
-        jobs.sweep().unwrap();
-        assert!(jobs.counts().iter().all(|(_, n)| *n == 0), "swept");
-    }
-
-    #[tokio::test]
-    async fn a_queued_job_is_cancelled_at_once_and_never_runs() {
-        let (gate_tx, gate_rx) = std::sync::mpsc::channel::<()>();
-        let ran = Arc::new(AtomicBool::new(false));
-        let flag = Arc::clone(&ran);
-        let steps: Vec<Step> = vec![
-            Box::new(move |_, _| {
-                gate_rx.recv().ok();
-                Err(PlanError::Cancelled)
-            }),
-            Box::new(move |input, c| {
-                flag.store(true, Ordering::SeqCst);
-                kept(input, c)
-            }),
-        ];
-        let jobs = Jobs::new(settings(), scripted(steps)).unwrap();
-        let blocker = jobs.submit(paper()).unwrap();
-        let queued = jobs.submit(paper()).unwrap();
-        let Some(Cancel::Cancelled(s)) = jobs.cancel(queued.id).unwrap() else {
-            panic!("a queued job is cancelled at once");
-        };
-        assert_eq!(s.status, JobStatus::Cancelled);
-        gate_tx.send(()).unwrap();
-        wait_terminal(&jobs, blocker.id).await;
-        assert!(jobs.pool().wait_idle(Duration::from_secs(5)).await);
-        assert!(!ran.load(Ordering::SeqCst));
-        assert!(jobs.cancel(Uuid::new_v4()).unwrap().is_none());
-    }
-
-    #[tokio::test]
-    async fn a_run_past_the_time_limit_fails_with_time_limit() {
-        let limited = JobSettings {
-            time_limit: Duration::from_millis(100),
-            ..settings()
-        };
-        let jobs = Jobs::new(limited, cancelled).unwrap();
-        let out = jobs
-            .run(|c: &Control| {
-                while !c.is_cancelled() {
-                    std::thread::sleep(Duration::from_millis(5));
-                }
-                Err::<(), _>(PlanError::Cancelled)
-            })
-            .await;
-        assert_eq!(
-            out,
-            Err(RunError::Failed(Failure::TimeLimit(Duration::from_millis(
-                100
-            ))))
-        );
-        let ok = jobs.run(|_| Ok::<_, PlanError>(7)).await;
-        assert_eq!(ok, Ok(7));
-    }
-
-    #[tokio::test]
-    async fn delete_removes_a_finished_job_and_cancels_a_running_one() {
-        let (started_tx, started_rx) = std::sync::mpsc::channel::<()>();
-        let steps: Vec<Step> = vec![
-            Box::new(kept),
-            Box::new(move |_, c| {
-                started_tx.send(()).ok();
-                while !c.is_cancelled() {
-                    std::thread::sleep(Duration::from_millis(1));
-                }
-                Err(PlanError::Cancelled)
-            }),
-        ];
-        let jobs = Jobs::new(settings(), scripted(steps)).unwrap();
-        let done = jobs.submit(paper()).unwrap().id;
-        wait_terminal(&jobs, done).await;
-        assert!(jobs.held_bytes() > 0);
-        let Some(Deletion::Removed(s)) = jobs.delete(done).unwrap() else {
-            panic!("a finished job is removed");
-        };
-        assert_eq!(s.status, JobStatus::Succeeded);
-        assert!(jobs.get(done).unwrap().is_none());
-        assert!(jobs.result(done).unwrap().is_none());
-        assert_eq!(jobs.held_bytes(), 0, "its held plan goes with it");
-        assert_eq!(jobs.delete(done).unwrap(), None);
-        // A running job is asked to stop, and stays until its time to live.
-        let running = jobs.submit(paper()).unwrap().id;
-        started_rx.recv_timeout(Duration::from_secs(5)).unwrap();
-        let Some(Deletion::Stopping(s)) = jobs.delete(running).unwrap() else {
-            panic!("a running job is cancelled");
-        };
-        assert!(s.cancel_requested);
-        assert_eq!(
-            wait_terminal(&jobs, running).await.status,
-            JobStatus::Cancelled
-        );
-        assert!(matches!(
-            jobs.delete(running).unwrap(),
-            Some(Deletion::Removed(_))
-        ));
-    }
-
-    /// A store that never answers, as a shared one may while unreachable.
-    struct Unreachable;
-
-    impl JobStore for Unreachable {
-        fn create(&self, _: JobInput) -> Result<JobSnapshot, StoreError> {
-            Err(StoreError::Unavailable("down".into()))
-        }
-        fn start(&self, _: Uuid) -> Result<Option<Claim>, StoreError> {
-            Err(StoreError::Unavailable("down".into()))
-        }
-        fn get(&self, _: Uuid) -> Result<Option<JobSnapshot>, StoreError> {
-            Err(StoreError::Unavailable("down".into()))
-        }
-        fn result(&self, _: Uuid) -> Result<Option<Arc<PlanResult>>, StoreError> {
-            Err(StoreError::Unavailable("down".into()))
-        }
-        fn set_progress(&self, _: &Lease, _: Progress) -> Result<Standing, StoreError> {
-            Err(StoreError::Unavailable("down".into()))
-        }
-        fn finish(&self, _: &Lease, _: Outcome) -> Result<Finished, StoreError> {
-            Err(StoreError::Unavailable("down".into()))
-        }
-        fn cancel(&self, _: Uuid) -> Result<Option<Cancel>, StoreError> {
-            Err(StoreError::Unavailable("down".into()))
-        }
-        fn delete(&self, _: Uuid) -> Result<Option<JobSnapshot>, StoreError> {
-            Err(StoreError::Unavailable("down".into()))
-        }
-        fn expire(&self) -> Result<Vec<Uuid>, StoreError> {
-            Err(StoreError::Unavailable("down".into()))
-        }
-        fn counts(&self) -> Result<Vec<(JobStatus, usize)>, StoreError> {
-            Err(StoreError::Unavailable("down".into()))
-        }
-    }
-
-    #[tokio::test]
-    async fn a_store_that_cannot_answer_is_reported_not_hidden() {
-        let jobs = Jobs::with_store(
-            settings(),
-            kept,
-            Arc::new(Unreachable),
-            Arc::new(SystemClock),
-        )
-        .unwrap();
-        let down = StoreError::Unavailable("down".into());
-        assert_eq!(
-            jobs.submit(paper()).unwrap_err(),
-            SubmitError::Store(down.clone())
-        );
-        let id = Uuid::new_v4();
-        assert_eq!(jobs.get(id).unwrap_err(), down);
-        assert_eq!(jobs.delete(id).unwrap_err(), down);
-        assert_eq!(jobs.get_held(id).unwrap_err(), down);
-        assert!(jobs.counts().is_empty());
-        // Plans answered when done do not need the store.
-        assert_eq!(jobs.run(|_| Ok::<_, PlanError>(7)).await, Ok(7));
-    }
-}
+mod tests;

@@ -167,6 +167,16 @@ pub(crate) fn grid_request() -> Value {
     })
 }
 
+/// [`grid_request`] with a wall across its corridor up to the top: valid, so a job
+/// of it is accepted, and it fails when planned (422 `infeasible`).
+pub(crate) fn cut_request() -> Value {
+    let mut v = grid_request();
+    v["map"]["obstacles"] = json!([{
+        "polygon": [[95, 0], [105, 0], [105, 150], [95, 150]], "top_m": 1000
+    }]);
+    v
+}
+
 /// Check a problem document and return it.
 pub(crate) async fn problem(r: reqwest::Response, status: u16, kind: &str) -> Value {
     assert_eq!(r.status().as_u16(), status);
@@ -308,9 +318,7 @@ async fn a_cancelled_running_job_ends_cancelled() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn deleting_a_finished_job_removes_it_and_then_every_route_of_it_is_404() {
     let app = spawn_app().await;
-    let mut failing = grid_request();
-    failing["params"]["band_spacing_m"] = json!(0);
-    for body in [grid_request(), failing] {
+    for body in [grid_request(), cut_request()] {
         let id = app.submit(&body).await;
         let (done, _) = app.wait(&id).await;
         assert!(["succeeded", "failed"].contains(&done["status"].as_str().unwrap()));
@@ -614,23 +622,11 @@ async fn invalid_values_are_422_with_the_pointer_of_each_field() {
         .map(|e| e["pointer"].as_str().unwrap())
         .collect();
     assert_eq!(pointers, ["/params/p1", "/params/p2"]);
-    // Through a job: the job fails with the same problem.
+    // Through a job: the same problem at once, and no job.
     let mut v = grid_request();
     v["params"]["flight_level_m"] = json!(500);
-    let id = app.submit(&v).await;
-    let (done, _) = app.wait(&id).await;
-    assert_eq!(done["status"], "failed");
-    assert_eq!(done["error"]["status"], 422);
-    assert_eq!(
-        done["error"]["errors"][0]["pointer"],
-        "/params/flight_level_m"
-    );
-    problem(
-        app.get(&format!("/v1/jobs/{id}/result")).await,
-        409,
-        "not-ready",
-    )
-    .await;
+    let p = problem(app.post_json("/v1/jobs", &v).await, 422, "invalid-request").await;
+    assert_eq!(p["errors"][0]["pointer"], "/params/flight_level_m");
     app.stop().await.unwrap();
 }
 
@@ -1098,6 +1094,7 @@ async fn metrics_show_the_request_counter_and_stage_histogram_after_a_plan() {
     );
     assert!(text.contains("fm2cover_queue_depth"));
     assert!(text.contains(r#"fm2cover_jobs{status="succeeded"}"#));
+    assert!(text.contains("fm2cover_memory_used_bytes"));
     app.stop().await.unwrap();
 }
 
