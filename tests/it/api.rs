@@ -147,10 +147,19 @@ pub(crate) fn example() -> Value {
     serde_json::to_value(fm2cover::examples::paper()).unwrap()
 }
 
-/// The example with more DE work, so that a run lasts long enough to watch
-/// (≈ 3.5 µs per evaluation in an optimised build).
+/// The example with more DE work, so that a run lasts long enough to watch. Its
+/// area is a 200-gon, where Ct costs microseconds an evaluation (the example's
+/// octagon, 0.1–0.3 µs, let 10⁶ evaluations end inside a 300 ms limit), so the
+/// run's length does not hang on how fast the machine is at the moment.
 pub(crate) fn slow_example(population: u64, generations: u64) -> Value {
     let mut v = example();
+    let ring: Vec<[f64; 2]> = (0..200)
+        .map(|i| {
+            let t = std::f64::consts::TAU * f64::from(i) / 200.0;
+            [575.0 + 250.0 * t.cos(), 440.0 + 250.0 * t.sin()]
+        })
+        .collect();
+    v["area"]["polygon"] = json!(ring);
     v["params"]["de"]["population"] = json!(population);
     v["params"]["de"]["generations"] = json!(generations);
     v

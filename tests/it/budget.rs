@@ -25,10 +25,11 @@ fn job_bytes(body: &Value) -> u64 {
 const HELD_MIB: usize = 1;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_job_with_band_spacing_1_m_on_the_example_is_422_at_once_with_every_pointer() {
+async fn a_job_with_a_corridor_wider_than_its_bands_is_422_at_once_with_every_pointer() {
     let app = spawn_app_with(Config::default()).await;
     let mut v = example();
-    v["params"]["band_spacing_m"] = json!(1);
+    // A value only the parse into a mission can refuse: the radius against D/2.
+    v["params"]["corridor_radius_m"] = json!(40);
     v["area"]["polygon"] = json!([[250, 180], [610, 140]]);
     let t = Instant::now();
     let p = problem(app.post_json("/v1/jobs", &v).await, 422, "invalid-request").await;
@@ -40,7 +41,11 @@ async fn a_job_with_band_spacing_1_m_on_the_example_is_422_at_once_with_every_po
         .map(|e| e["pointer"].as_str().unwrap())
         .collect();
     pointers.sort_unstable();
-    assert_eq!(pointers, ["/area/polygon", "/params/band_spacing_m"], "{p}");
+    assert_eq!(
+        pointers,
+        ["/area/polygon", "/params/corridor_radius_m"],
+        "{p}"
+    );
     // The same request answered when done says the same.
     let direct = problem(app.post_json("/v1/plan", &v).await, 422, "invalid-request").await;
     assert_eq!(direct["errors"], p["errors"]);
