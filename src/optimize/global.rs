@@ -151,33 +151,56 @@ pub fn minimize_scan<F: Fn(f64) -> f64>(
     })
 }
 
+/// Refines a known point `x` by golden section within `half_width` of it (clipped
+/// to a bounded interval): the least value seen, its point, and the evaluations.
+///
+/// For a point another method found (DE's best): the scan's answer stays
+/// independent of it, and this only ever improves on it.
+pub fn refine<F: Fn(f64) -> f64>(
+    objective: F,
+    interval: &Interval,
+    x: f64,
+    half_width: f64,
+    tolerance: f64,
+    control: &Control,
+) -> Result<ScanOutcome, ScanError> {
+    let settings = ScanSettings {
+        step: half_width,
+        tolerance,
+        margin: 0.0,
+    };
+    check(interval, &settings)?;
+    let mut counter = Counter::new(&objective, interval, control);
+    let fx = counter.eval(x)?;
+    let (a, c) = if interval.periodic {
+        (x - half_width, x + half_width)
+    } else {
+        (
+            (x - half_width).max(interval.lo),
+            (x + half_width).min(interval.hi),
+        )
+    };
+    let (x, cost) = golden(&mut counter, a.min(x), (x, fx), c.max(x), tolerance)?;
+    Ok(ScanOutcome {
+        x: counter.wrap(x),
+        cost,
+        samples: 1,
+        refined: 1,
+        evaluations: counter.evaluations,
+    })
+}
+
 /// The sorted sample points: grid and breakpoints, no two closer than `tolerance`.
 fn sample_points(
     interval: &Interval,
     breakpoints: &[f64],
     settings: &ScanSettings,
 ) -> Result<Vec<f64>, ScanError> {
+    let steps = check(interval, settings)?;
     let Interval { lo, hi, periodic } = *interval;
     let width = hi - lo;
-    if !(lo.is_finite() && hi.is_finite() && width.is_finite() && width > 0.0) {
-        return Err(ScanError::Interval { lo, hi });
-    }
-    let ScanSettings {
-        step,
-        tolerance,
-        margin,
-    } = *settings;
-    let steps = (width / step).ceil();
-    let usable = |v: f64| v.is_finite() && v > 0.0;
-    if !(usable(step) && usable(tolerance) && margin >= 0.0 && steps <= MAX_SAMPLES as f64) {
-        return Err(ScanError::Settings {
-            step,
-            tolerance,
-            margin,
-        });
-    }
-    let steps = steps as usize;
-    let mut xs: Vec<f64> = (0..steps).map(|k| lo + k as f64 * step).collect();
+    let tolerance = settings.tolerance;
+    let mut xs: Vec<f64> = (0..steps).map(|k| lo + k as f64 * settings.step).collect();
     if !periodic {
         xs.push(hi);
     }
@@ -198,6 +221,30 @@ fn sample_points(
         }
     }
     Ok(kept)
+}
+
+/// Checks the interval and the settings; the number of grid steps.
+fn check(interval: &Interval, settings: &ScanSettings) -> Result<usize, ScanError> {
+    let Interval { lo, hi, .. } = *interval;
+    let width = hi - lo;
+    if !(lo.is_finite() && hi.is_finite() && width.is_finite() && width > 0.0) {
+        return Err(ScanError::Interval { lo, hi });
+    }
+    let ScanSettings {
+        step,
+        tolerance,
+        margin,
+    } = *settings;
+    let steps = (width / step).ceil();
+    let usable = |v: f64| v.is_finite() && v > 0.0;
+    if !(usable(step) && usable(tolerance) && margin >= 0.0 && steps <= MAX_SAMPLES as f64) {
+        return Err(ScanError::Settings {
+            step,
+            tolerance,
+            margin,
+        });
+    }
+    Ok(steps as usize)
 }
 
 /// Evaluates the objective at points wrapped into the interval, counting the calls

@@ -4,7 +4,7 @@
 
 use crate::control::Cancelled;
 use crate::fm2::Fm2Error;
-use crate::optimize::DeError;
+use crate::optimize::{DeError, ScanError};
 use crate::request::{FieldError, InvalidRequest};
 
 /// Why a plan failed.
@@ -31,6 +31,10 @@ pub enum Infeasible {
     /// DE could not run with these settings. Never [`DeError::Cancelled`].
     #[error(transparent)]
     Optimiser(DeError),
+    /// The deterministic angle search could not run on this angle range. Never
+    /// [`ScanError::Cancelled`].
+    #[error(transparent)]
+    Scan(ScanError),
     /// Replan: new obstacle `obstacle` (its index in the request) closes the corridor
     /// near (x, y).
     #[error("obstacle {obstacle} closes the corridor near ({x:.1}, {y:.1}) m: no free way along the zigzag passes it")]
@@ -67,6 +71,7 @@ impl Infeasible {
                 Fm2Error::EmptyZigzag | Fm2Error::Descent(_) | Fm2Error::Cancelled => "",
             },
             Self::Optimiser(_) => "/params/de",
+            Self::Scan(_) => "/params/angle_range_deg",
             Self::ObstacleClosesCorridor { obstacle, .. } => {
                 return format!("/obstacles/{obstacle}")
             }
@@ -103,6 +108,16 @@ impl From<DeError> for PlanError {
         match e {
             DeError::Cancelled => Self::Cancelled,
             e => Self::Infeasible(Infeasible::Optimiser(e)),
+        }
+    }
+}
+
+/// The angle search of the plan: infeasible, unless it was cancelled.
+impl From<ScanError> for PlanError {
+    fn from(e: ScanError) -> Self {
+        match e {
+            ScanError::Cancelled => Self::Cancelled,
+            e => Self::Infeasible(Infeasible::Scan(e)),
         }
     }
 }

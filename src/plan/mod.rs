@@ -1,6 +1,7 @@
 //! The pipeline: a checked [`Mission`] in, a plan out (DESIGN §1), with progress and
 //! cancellation through [`Control`].
 
+pub mod angle;
 mod error;
 mod result;
 
@@ -9,13 +10,12 @@ use std::time::Instant;
 use crate::control::{elapsed_ms, Control, Stage};
 use crate::coverage::{self, Zigzag};
 use crate::fm2::{self, Fm2Settings, Fm2Timings};
-use crate::optimize::{self, Boundary, Bounds, Evaluation};
 use crate::request::{InvalidRequest, Limits, Mission, Params, PlanRequest};
 
 pub use error::{Infeasible, PlanError};
 pub use result::{
     adherence, grid_report, CostAngle, CoverageReport, DeReport, FlightLevelReport, GridReport,
-    PlanResult, Timings, ZigzagResult,
+    OptimumReport, OptimumSource, PlanResult, Timings, ZigzagResult,
 };
 
 /// Arcs are drawn with points at most this many metres apart (and the corridor is
@@ -107,6 +107,7 @@ pub fn plan(
         path: path.points,
         path_length_m,
         de: zz.de,
+        optimum: Some(zz.optimum),
         flight_level,
         coverage: CoverageReport {
             area_m2,
@@ -122,6 +123,7 @@ pub fn plan(
         timings_ms: Timings {
             validate: 0.0,
             de: zz.timings_ms.de,
+            optimum: zz.timings_ms.optimum,
             fm2: fm2_ms,
             velocity,
             flight_level: flight_level_ms,
@@ -167,53 +169,16 @@ pub fn plan_zigzag(mission: &Mission, control: &Control) -> Result<ZigzagResult,
     Ok(zz)
 }
 
-/// DE over α on a checked mission, then the zigzag at α* and how much of it lies
-/// outside the area (its footprint coverage is left at 0: a plan measures the
-/// path's, [`plan_zigzag`] the zigzag's).
+/// The band angle on a checked mission ([`angle::search`]: DE, then the global
+/// optimum), then the zigzag at α* and how much of it lies outside the area (its
+/// footprint coverage is left at 0: a plan measures the path's, [`plan_zigzag`] the
+/// zigzag's).
 pub fn best_zigzag(mission: &Mission, control: &Control) -> Result<ZigzagResult, PlanError> {
-    let p = &mission.params;
     let polygon = mission.area.vertices();
-    let d = p.band_spacing_m;
-    let [lo, hi] = p.angle_range_deg;
-    let bounds = Bounds {
-        lo: vec![lo],
-        hi: vec![hi],
-        // A full turn is periodic; a partial range (the paper's [1°, 89°]) has walls.
-        boundary: if hi - lo >= 360.0 {
-            Boundary::Wrap
-        } else {
-            Boundary::Midpoint
-        },
-    };
+    let d = mission.params.band_spacing_m;
+    let found = angle::search(polygon, &mission.params, control)?;
     let t = Instant::now();
-    let outcome = optimize::minimize(
-        |x: &[f64]| coverage::cost(polygon, x[0], d),
-        &bounds,
-        &p.de,
-        control,
-    )?;
-    let de_ms = elapsed_ms(t);
-    let stats = outcome.statistics();
-    let row = |e: &Evaluation| CostAngle {
-        cost_m: e.cost,
-        alpha_deg: e.x[0],
-    };
-    let mut mean = row(&stats.mean);
-    if bounds.boundary == Boundary::Wrap {
-        mean.alpha_deg = circular_mean_deg(outcome.evaluations.iter().map(|e| e.x[0]), lo);
-    }
-    let de = DeReport {
-        evaluations: outcome.evaluations.len(),
-        best: row(&stats.best),
-        worst: row(&stats.worst),
-        median: row(&stats.median),
-        mean,
-        population: p.de.population,
-        generations: p.de.generations,
-        seed: p.de.seed,
-    };
-    let t = Instant::now();
-    let alpha = outcome.best.x[0];
+    let alpha = found.alpha_deg;
     let zz: Zigzag = coverage::zigzag(polygon, alpha, d);
     let line = zz.polyline(ARC_STEP_M);
     let (outside, _) = coverage::outside_length(polygon, &line);
@@ -223,7 +188,8 @@ pub fn best_zigzag(mission: &Mission, control: &Control) -> Result<ZigzagResult,
         zigzag: line,
         bands: zz.bands,
         band_spacing_m: d,
-        de,
+        de: found.de,
+        optimum: found.optimum,
         coverage: CoverageReport {
             area_m2: mission.area.area(),
             covered_fraction: 0.0,
@@ -232,27 +198,16 @@ pub fn best_zigzag(mission: &Mission, control: &Control) -> Result<ZigzagResult,
         area: polygon.to_vec(),
         origin: mission.map.origin().copied(),
         timings_ms: Timings {
-            de: de_ms,
+            de: found.de_ms,
+            optimum: found.optimum_ms,
             metrics: elapsed_ms(t),
             ..Timings::default()
         },
     })
 }
 
-/// The circular mean of angles (degrees), placed in [lo, lo + 360). On a full turn
-/// the arithmetic mean is meaningless: 350° and 10° would average to 180°.
-fn circular_mean_deg(angles: impl Iterator<Item = f64>, lo: f64) -> f64 {
-    let (s, c) = angles.fold((0.0, 0.0), |(s, c), a| {
-        let r = a.to_radians();
-        (s + r.sin(), c + r.cos())
-    });
-    let mean = s.atan2(c).to_degrees();
-    lo + (mean - lo).rem_euclid(360.0)
-}
-
 #[cfg(test)]
 mod tests {
-    use super::circular_mean_deg;
     use super::*;
     use crate::fm2::Fm2Error;
     use crate::optimize::DeSettings;
@@ -310,15 +265,5 @@ mod tests {
             other => panic!("{other:?}"),
         }
         assert!(took < Duration::from_secs(2), "refused after {took:?}");
-    }
-
-    #[test]
-    fn circular_mean_wraps_around_north() {
-        let m = circular_mean_deg([350.0, 10.0, 0.0].into_iter(), 0.0);
-        assert!(m.abs() < 1e-9 || (m - 360.0).abs() < 1e-9, "{m}");
-        let m = circular_mean_deg([80.0, 100.0].into_iter(), 0.0);
-        assert!((m - 90.0).abs() < 1e-9);
-        let m = circular_mean_deg([350.0, 340.0].into_iter(), 0.0);
-        assert!((m - 345.0).abs() < 1e-9);
     }
 }

@@ -38,6 +38,41 @@ pub struct DeReport {
     pub seed: u64,
 }
 
+/// Which stage of the angle search gave the reported α.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum OptimumSource {
+    /// DE's best was not beaten by the scan (it was then refined within its basin).
+    De,
+    /// The deterministic scan found a lower Ct than DE.
+    Scan,
+}
+
+/// The global optimum of Ct over the angle range, and how it was found: DE (the
+/// paper's method, its statistics in `de`), then a deterministic scan of Ct on a
+/// uniform grid and at every angle where the band count changes or the bands are
+/// parallel to an edge, each promising local minimum refined by golden section.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct OptimumReport {
+    /// The stage whose α is reported.
+    pub found_by: OptimumSource,
+    /// The reported α (degrees), the same as the result's `alpha_deg`.
+    pub alpha_deg: f64,
+    /// Ct at α (m), the same as the result's `cost_m`.
+    pub cost_m: f64,
+    /// How much DE's best cost is above `cost_m`, as a fraction of `cost_m`
+    /// (0 when DE found the optimum).
+    pub de_excess: f64,
+    /// Ct evaluations of the scan and the refinements, DE's not included.
+    pub evaluations: usize,
+    /// Angles where Ct breaks (band count changes, bands parallel to an edge), each sampled.
+    pub breakpoints: usize,
+    /// Local minima of the samples refined by golden section.
+    pub refined: usize,
+    /// The scan's grid step (degrees).
+    pub grid_step_deg: f64,
+}
+
 /// Flight-level adherence of the returned path against the ideal path
 /// ground(x, y) + L_w (the paper's Fig. 11), at every path point.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -73,6 +108,9 @@ pub struct Timings {
     pub validate: f64,
     /// Differential Evolution.
     pub de: f64,
+    /// The deterministic angle search after DE (the scan and its refinements).
+    #[serde(default)]
+    pub optimum: f64,
     /// FM² as a whole (the four steps below).
     pub fm2: f64,
     /// W0 and the 2D velocity map.
@@ -121,6 +159,8 @@ pub struct ZigzagResult {
     pub band_spacing_m: f64,
     /// DE statistics.
     pub de: DeReport,
+    /// The global optimum of Ct and the stage that found it.
+    pub optimum: OptimumReport,
     /// Coverage of the area by the zigzag's footprint.
     pub coverage: CoverageReport,
     /// The area, in the local frame.
@@ -156,6 +196,10 @@ pub struct PlanResult {
     pub path_length_m: f64,
     /// DE statistics.
     pub de: DeReport,
+    /// The global optimum of Ct and the stage that found it; absent from a replan
+    /// that has no plan of its own to report it from.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub optimum: Option<OptimumReport>,
     /// Flight-level adherence.
     pub flight_level: FlightLevelReport,
     /// Coverage of the area by the path's footprint.

@@ -115,6 +115,7 @@ pub(super) fn build(
             path: new.points,
             path_length_m,
             de: de_report(held, input),
+            optimum: held.result().and_then(|r| r.optimum),
             flight_level,
             coverage: CoverageReport {
                 area_m2,
@@ -130,6 +131,7 @@ pub(super) fn build(
             timings_ms: Timings {
                 validate: clock.validate,
                 de: 0.0,
+                optimum: 0.0,
                 fm2: clock.fm2,
                 velocity: ft.velocity,
                 flight_level: ft.flight_level,

@@ -10,6 +10,7 @@ mod exports;
 mod fixtures;
 mod fuzz;
 mod hostile;
+mod optimum;
 mod planner;
 mod readme;
 mod replan;
