@@ -11,7 +11,7 @@ use fm2cover::control::Control;
 use fm2cover::coverage;
 use fm2cover::fm2;
 use fm2cover::fmm::{self, Shape};
-use fm2cover::optimize::{minimize, Boundary, Bounds, DeSettings};
+use fm2cover::optimize::{minimize, minimize_scan, Boundary, Bounds, DeSettings, Interval};
 use fm2cover::request::Limits;
 use fm2cover::{examples, export, plan};
 
@@ -87,6 +87,57 @@ fn differential_evolution(cr: &mut Criterion) {
         out.best.cost
     );
     cr.bench_function("de/paper", |b| b.iter(run));
+}
+
+/// The angle search as a plan runs it (DE, then the scan and its refinements) on the
+/// example and the bench areas, each checked first against a 0.01° sweep; and the
+/// scan alone on the example.
+fn angle_optimum(cr: &mut Criterion) {
+    let limits = Limits::default();
+    let mut areas = vec![("paper".to_string(), examples::paper())];
+    for name in [
+        "coastal_block",
+        "field_notched",
+        "quarry_u",
+        "river_corridor",
+    ] {
+        let path = format!(
+            "{}/benches/fixtures/area_{name}.json",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let text = std::fs::read_to_string(path).unwrap();
+        areas.push((name.to_string(), serde_json::from_str(&text).unwrap()));
+    }
+    for (name, req) in areas {
+        let mission = req.parse(&limits).unwrap();
+        let (poly, p) = (mission.area.vertices(), &mission.params);
+        let d = p.band_spacing_m;
+        let sweep = (0..36_000)
+            .map(|k| coverage::cost(poly, k as f64 * 0.01, d))
+            .fold(f64::INFINITY, f64::min);
+        let run = || plan::angle::search(poly, p, &Control::new()).unwrap();
+        let found = run();
+        assert!(
+            found.optimum.cost_m <= sweep * (1.0 + 1e-4),
+            "{name}: {} vs sweep {sweep}",
+            found.optimum.cost_m
+        );
+        cr.bench_function(&format!("optimum/{name}"), |b| b.iter(run));
+        if name == "paper" {
+            let interval = Interval {
+                lo: 0.0,
+                hi: 360.0,
+                periodic: true,
+            };
+            let scan = || {
+                let breaks = coverage::breakpoints(black_box(poly), d);
+                let ct = |a: f64| coverage::cost(poly, a, d);
+                minimize_scan(ct, &interval, &breaks, &plan::angle::SCAN, &Control::new()).unwrap()
+            };
+            assert_eq!(scan().cost, found.optimum.cost_m);
+            cr.bench_function("optimum/scan_only_paper", |b| b.iter(scan));
+        }
+    }
 }
 
 fn fmm_3d(cr: &mut Criterion) {
@@ -292,6 +343,7 @@ criterion_group!(
     benches,
     zigzag_cost,
     differential_evolution,
+    angle_optimum,
     fmm_3d,
     fm2_and_plan,
     replan_mid_mission

@@ -148,7 +148,8 @@ fn convex_hull(ring: &[[f64; 2]]) -> Vec<[f64; 2]> {
     for pass in [pts.clone(), pts.into_iter().rev().collect()] {
         let floor = hull.len();
         for p in pass {
-            while hull.len() >= floor + 2 && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0
+            while hull.len() >= floor + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0
             {
                 hull.pop();
             }

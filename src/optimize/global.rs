@@ -8,6 +8,8 @@
 //! between two close breakpoints is not missed however narrow it is; elsewhere the
 //! grid step bounds how narrow a missed basin can be.
 
+use rayon::prelude::*;
+
 use crate::control::{Cancelled, Control};
 
 /// The interval searched: `[lo, hi]`, or `[lo, hi)` on a circle.
@@ -105,8 +107,10 @@ const GOLDEN: f64 = 0.381_966_011_250_105_1;
 ///    by golden section within its two neighbours until the bracket is narrower than
 ///    `tolerance`; the least value seen anywhere is the answer.
 ///
-/// Deterministic: the same inputs give bitwise the same outcome. Cancellation is
-/// polled every few hundred evaluations.
+/// The samples are evaluated on the current rayon pool, the refinements on the
+/// calling thread. Deterministic: the same inputs give bitwise the same outcome,
+/// whatever the number of threads. Cancellation is polled every few hundred
+/// evaluations.
 ///
 /// ```
 /// use fm2cover::control::Control;
@@ -120,7 +124,7 @@ const GOLDEN: f64 = 0.381_966_011_250_105_1;
 /// assert!((out.x - 3.0).abs() < 1e-6 && (out.cost + 0.2).abs() < 1e-6);
 /// # Ok::<(), fm2cover::optimize::global::ScanError>(())
 /// ```
-pub fn minimize_scan<F: Fn(f64) -> f64>(
+pub fn minimize_scan<F: Fn(f64) -> f64 + Sync>(
     objective: F,
     interval: &Interval,
     breakpoints: &[f64],
@@ -128,11 +132,13 @@ pub fn minimize_scan<F: Fn(f64) -> f64>(
     control: &Control,
 ) -> Result<ScanOutcome, ScanError> {
     let xs = sample_points(interval, breakpoints, settings)?;
-    let mut counter = Counter::new(&objective, interval, control);
+    // The samples on the rayon pool, in order; a checkpoint before each chunk.
     let mut fs = Vec::with_capacity(xs.len());
-    for &x in &xs {
-        fs.push(counter.eval(x)?);
+    for chunk in xs.chunks(CHECK_EVERY) {
+        control.checkpoint()?;
+        fs.par_extend(chunk.par_iter().map(|&x| nan_as_inf(objective(x))));
     }
+    let mut counter = Counter::new(&objective, interval, control);
     let mut best = best_sample(&xs, &fs);
     let minima = local_minima(&fs, interval.periodic, settings.margin);
     for &i in &minima {
@@ -147,7 +153,7 @@ pub fn minimize_scan<F: Fn(f64) -> f64>(
         cost: best.1,
         samples: xs.len(),
         refined: minima.len(),
-        evaluations: counter.evaluations,
+        evaluations: xs.len() + counter.evaluations,
     })
 }
 
@@ -286,8 +292,16 @@ impl<'a, F: Fn(f64) -> f64> Counter<'a, F> {
             self.control.checkpoint()?;
         }
         self.evaluations += 1;
-        let f = (self.objective)(self.wrap(x));
-        Ok(if f.is_nan() { f64::INFINITY } else { f })
+        Ok(nan_as_inf((self.objective)(self.wrap(x))))
+    }
+}
+
+/// NaN read as +∞, so that it loses every comparison.
+fn nan_as_inf(f: f64) -> f64 {
+    if f.is_nan() {
+        f64::INFINITY
+    } else {
+        f
     }
 }
 
@@ -489,7 +503,13 @@ mod tests {
         let half = |x: f64| if x < 0.5 { f64::NAN } else { x };
         let out = minimize_scan(half, &interval, &[], &settings(0.1), &Control::new()).unwrap();
         assert!((out.x - 0.5).abs() < 1e-9 && out.cost.is_finite());
-        let none = minimize_scan(|_| f64::NAN, &interval, &[], &settings(0.1), &Control::new());
+        let none = minimize_scan(
+            |_| f64::NAN,
+            &interval,
+            &[],
+            &settings(0.1),
+            &Control::new(),
+        );
         assert_eq!(none.unwrap().cost, f64::INFINITY);
     }
 

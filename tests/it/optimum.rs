@@ -150,7 +150,10 @@ fn seeds_1_to_20_give_the_sweeps_optimum_on_the_example_and_four_other_areas() {
     assert!(found.len() >= 5, "{} areas", found.len());
     for (name, req) in found {
         let mut mission = req.parse(&limits).unwrap();
-        let (poly, d) = (mission.area.vertices().to_vec(), mission.params.band_spacing_m);
+        let (poly, d) = (
+            mission.area.vertices().to_vec(),
+            mission.params.band_spacing_m,
+        );
         let (reference, at) = sweep(&poly, d, 36_000);
         let mut alphas = Vec::new();
         for seed in 1..=20 {
