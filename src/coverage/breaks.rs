@@ -14,7 +14,8 @@ use super::zigzag::{axes, dot, open_ring};
 pub const MAX_COUNT_BREAKS: usize = 1 << 16;
 
 /// Every angle in [0°, 360°) at which Ct(α) over `polygon` with band spacing
-/// `spacing_m` breaks: each edge's direction and its opposite, and each α where the
+/// `spacing_m` breaks: the direction and its opposite of each edge at least D/2
+/// long, and each α where the
 /// width across the bands is a whole multiple of the spacing (up to
 /// [`MAX_COUNT_BREAKS`] of those), sorted. Empty for degenerate input.
 ///
@@ -24,11 +25,10 @@ pub const MAX_COUNT_BREAKS: usize = 1 << 16;
 /// // 300·|sin α| + 100·|cos α|, crosses 120 and 240 twice in each quadrant.
 /// let rect = [[0.0, 0.0], [300.0, 0.0], [300.0, 100.0], [0.0, 100.0]];
 /// let b = breakpoints(&rect, 120.0);
-/// for edge in [0.0, 90.0, 180.0, 270.0] {
-///     assert!(b.contains(&edge));
-/// }
+/// let near_edge = |a: f64| [0.0, 90.0, 180.0, 270.0].iter().any(|e| (a - e).abs() < 1e-9);
+/// assert_eq!(b.iter().filter(|&&a| near_edge(a)).count(), 4);
 /// let width = |a: f64| 300.0 * a.to_radians().sin().abs() + 100.0 * a.to_radians().cos().abs();
-/// let counts: Vec<f64> = b.iter().copied().filter(|a| a % 90.0 != 0.0).collect();
+/// let counts: Vec<f64> = b.iter().copied().filter(|&a| !near_edge(a)).collect();
 /// assert_eq!(counts.len(), 8);
 /// for a in counts {
 ///     let m = (width(a) / 120.0).round();
@@ -43,23 +43,26 @@ pub fn breakpoints(polygon: &[[f64; 2]], spacing_m: f64) -> Vec<f64> {
     {
         return Vec::new();
     }
-    let mut out = edge_directions(ring);
+    let mut out = edge_directions(ring, 0.5 * spacing_m);
     let hull = convex_hull(ring);
     if hull.len() >= 3 {
-        out.extend(count_changes(&hull, &edge_directions(&hull), spacing_m));
+        out.extend(count_changes(&hull, spacing_m));
     }
     out.sort_by(f64::total_cmp);
     out.dedup();
     out
 }
 
-/// Each edge's direction in [0°, 360°) and its opposite; zero-length edges skipped.
-fn edge_directions(ring: &[[f64; 2]]) -> Vec<f64> {
+/// The direction in [0°, 360°) and its opposite of each edge at least `min_len`
+/// long. A shorter edge moves a band end by less than its length as the bands turn
+/// past it, so its kink is shallow and the grid sees it; leaving it out keeps a
+/// finely digitised boundary from multiplying the samples.
+fn edge_directions(ring: &[[f64; 2]], min_len: f64) -> Vec<f64> {
     let mut out = Vec::with_capacity(2 * ring.len());
     for (k, &a) in ring.iter().enumerate() {
         let b = ring[(k + 1) % ring.len()];
         let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-        if dx != 0.0 || dy != 0.0 {
+        if dx.hypot(dy) >= min_len && (dx != 0.0 || dy != 0.0) {
             let d = dy.atan2(dx).to_degrees();
             out.push(deg360(d));
             out.push(deg360(d + 180.0));
@@ -68,53 +71,94 @@ fn edge_directions(ring: &[[f64; 2]]) -> Vec<f64> {
     out
 }
 
-/// The angles where the width is a multiple of `spacing` (see the module doc), given
-/// the hull and its edge directions (which bound the arcs of fixed extreme vertices).
-fn count_changes(hull: &[[f64; 2]], events: &[f64], spacing: f64) -> Vec<f64> {
-    let mut events = events.to_vec();
-    events.sort_by(f64::total_cmp);
-    events.dedup();
+/// The angles where the width is a multiple of `spacing` (see the module doc) over
+/// the counter-clockwise `hull`.
+///
+/// The vertex of greatest n(α)·p is h_k for α between the directions of the edges
+/// into and out of h_k, each plus 180°; that of least n(α)·p for α between the two
+/// directions themselves. So both change only at edge directions (and their
+/// opposites), and one walk round the sorted events keeps the pair (rotating
+/// calipers): O(h log h).
+fn count_changes(hull: &[[f64; 2]], spacing: f64) -> Vec<f64> {
+    let h = hull.len();
+    // (angle, the extreme that changes: true for the greatest, and its new vertex).
+    let mut events: Vec<(f64, bool, usize)> = Vec::with_capacity(2 * h);
+    for k in 0..h {
+        let (a, b) = (hull[k], hull[(k + 1) % h]);
+        let phi = (b[1] - a[1]).atan2(b[0] - a[0]).to_degrees();
+        events.push((deg360(phi + 180.0), true, (k + 1) % h));
+        events.push((deg360(phi), false, (k + 1) % h));
+    }
+    events.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let arc = |i: usize| {
+        let from = events[i].0;
+        let to = events.get(i + 1).map_or(events[0].0 + 360.0, |e| e.0);
+        (from, to)
+    };
+    // The pair on the first non-empty arc, by brute force; then event by event.
+    let Some(start) = (0..events.len()).find(|&i| arc(i).1 > arc(i).0) else {
+        return Vec::new();
+    };
+    let (from, to) = arc(start);
+    let (_, n) = axes(0.5 * (from + to));
+    let by = |a: &usize, b: &usize| dot(hull[*a], n).total_cmp(&dot(hull[*b], n));
+    let (Some(mut hi), Some(mut lo)) = ((0..h).max_by(by), (0..h).min_by(by)) else {
+        return Vec::new();
+    };
     let mut out = Vec::new();
-    for (k, &from) in events.iter().enumerate() {
-        // The arc [from, to), unwrapped past 360° for the last one.
-        let to = events.get(k + 1).copied().unwrap_or(events[0] + 360.0);
-        if to <= from {
-            continue;
-        }
-        let (_, n) = axes(0.5 * (from + to));
-        let spread = |p: &[f64; 2]| dot(*p, n);
-        let by = |a: &&[f64; 2], b: &&[f64; 2]| spread(a).total_cmp(&spread(b));
-        let (Some(hi), Some(lo)) = (hull.iter().max_by(by), hull.iter().min_by(by)) else {
-            continue;
-        };
-        // w(α) = n(α)·d = R·cos(α − β) with R = |d| and β = atan2(−d_x, d_y).
-        let d = [hi[0] - lo[0], hi[1] - lo[1]];
-        let r = d[0].hypot(d[1]);
-        let beta = (-d[0]).atan2(d[1]).to_degrees();
-        let width = |a: f64| r * (a - beta).to_radians().cos();
-        let (mut w_lo, mut w_hi) = (width(from).min(width(to)), width(from).max(width(to)));
-        if cos_arc_contains(beta, from, to) {
-            w_hi = r;
-        }
-        w_lo = w_lo.max(0.0);
-        let (m_lo, m_hi) = ((w_lo / spacing).ceil(), (w_hi / spacing).floor());
-        let mut m = m_lo.max(1.0);
-        while m <= m_hi {
-            if out.len() >= MAX_COUNT_BREAKS {
-                return out;
+    for step in 0..events.len() {
+        let i = (start + step) % events.len();
+        if step > 0 {
+            match events[i] {
+                (_, true, v) => hi = v,
+                (_, false, v) => lo = v,
             }
-            let half = (m * spacing / r).clamp(-1.0, 1.0).acos().to_degrees();
-            for a in [beta - half, beta + half] {
-                // The root as an angle within the arc, if it is one.
-                let a = from + (a - from).rem_euclid(360.0);
-                if a >= from && a <= to {
-                    out.push(deg360(a));
-                }
-            }
-            m += 1.0;
+        }
+        let (from, to) = arc(i);
+        if to > from && !arc_roots(hull[hi], hull[lo], from, to, spacing, &mut out) {
+            break;
         }
     }
     out
+}
+
+/// Pushes the roots of w(α) = mD on the arc [from, to] where the extreme vertices
+/// are `hi` and `lo`; false once [`MAX_COUNT_BREAKS`] are out.
+fn arc_roots(
+    hi: [f64; 2],
+    lo: [f64; 2],
+    from: f64,
+    to: f64,
+    spacing: f64,
+    out: &mut Vec<f64>,
+) -> bool {
+    // w(α) = n(α)·d = R·cos(α − β) with R = |d| and β = atan2(−d_x, d_y).
+    let d = [hi[0] - lo[0], hi[1] - lo[1]];
+    let r = d[0].hypot(d[1]);
+    let beta = (-d[0]).atan2(d[1]).to_degrees();
+    let width = |a: f64| r * (a - beta).to_radians().cos();
+    let w_lo = width(from).min(width(to)).max(0.0);
+    let w_hi = if cos_arc_contains(beta, from, to) {
+        r
+    } else {
+        width(from).max(width(to))
+    };
+    let (mut m, m_hi) = ((w_lo / spacing).ceil().max(1.0), (w_hi / spacing).floor());
+    while m <= m_hi {
+        if out.len() >= MAX_COUNT_BREAKS {
+            return false;
+        }
+        let half = (m * spacing / r).clamp(-1.0, 1.0).acos().to_degrees();
+        for a in [beta - half, beta + half] {
+            // The root as an angle within the arc, if it is one.
+            let a = from + (a - from).rem_euclid(360.0);
+            if a <= to {
+                out.push(deg360(a));
+            }
+        }
+        m += 1.0;
+    }
+    true
 }
 
 /// Whether β (or β + k·360°) lies in [from, to].

@@ -36,6 +36,8 @@ pub struct ScanSettings {
     /// cannot hold the minimum unless the objective drops by more than the margin
     /// within one grid step.
     pub margin: f64,
+    /// Most local minima refined, the best samples first.
+    pub max_refined: usize,
 }
 
 /// What [`minimize_scan`] found.
@@ -103,7 +105,8 @@ const GOLDEN: f64 = 0.381_966_011_250_105_1;
 /// 2. Local minima of the samples: a sample below its left neighbour and not above
 ///    its right one (the first of a plateau), the ends counting with their one
 ///    neighbour on a bounded interval; the best sample always counts.
-/// 3. Each local minimum within `margin` of the best sample, best first, is refined
+/// 3. Each local minimum within `margin` of the best sample, best first and at most
+///    `max_refined` of them, is refined
 ///    by golden section within its two neighbours until the bracket is narrower than
 ///    `tolerance`; the least value seen anywhere is the answer.
 ///
@@ -119,7 +122,7 @@ const GOLDEN: f64 = 0.381_966_011_250_105_1;
 /// // Two basins; the deeper one is narrow, at x = 3.
 /// let f = |x: f64| (x - 1.0).powi(2).min(0.5 * (x - 3.0).abs() - 0.2);
 /// let interval = Interval { lo: 0.0, hi: 4.0, periodic: false };
-/// let settings = ScanSettings { step: 0.1, tolerance: 1e-9, margin: 0.5 };
+/// let settings = ScanSettings { step: 0.1, tolerance: 1e-9, margin: 0.5, max_refined: 8 };
 /// let out = minimize_scan(f, &interval, &[], &settings, &Control::new())?;
 /// assert!((out.x - 3.0).abs() < 1e-6 && (out.cost + 0.2).abs() < 1e-6);
 /// # Ok::<(), fm2cover::optimize::global::ScanError>(())
@@ -140,7 +143,8 @@ pub fn minimize_scan<F: Fn(f64) -> f64 + Sync>(
     }
     let mut counter = Counter::new(&objective, interval, control);
     let mut best = best_sample(&xs, &fs);
-    let minima = local_minima(&fs, interval.periodic, settings.margin);
+    let mut minima = local_minima(&fs, interval.periodic, settings.margin);
+    minima.truncate(settings.max_refined.max(1));
     for &i in &minima {
         let (a, c) = neighbours(&xs, i, interval);
         let (x, f) = golden(&mut counter, a, (xs[i], fs[i]), c, settings.tolerance)?;
@@ -174,6 +178,7 @@ pub fn refine<F: Fn(f64) -> f64>(
         step: half_width,
         tolerance,
         margin: 0.0,
+        max_refined: 1,
     };
     check(interval, &settings)?;
     let mut counter = Counter::new(&objective, interval, control);
@@ -240,6 +245,7 @@ fn check(interval: &Interval, settings: &ScanSettings) -> Result<usize, ScanErro
         step,
         tolerance,
         margin,
+        ..
     } = *settings;
     let steps = (width / step).ceil();
     let usable = |v: f64| v.is_finite() && v > 0.0;
@@ -407,6 +413,7 @@ mod tests {
             step,
             tolerance: 1e-10,
             margin: 1.0,
+            max_refined: 100,
         }
     }
 

@@ -12,11 +12,13 @@ use crate::request::Params;
 use super::{CostAngle, DeReport, OptimumReport, OptimumSource, PlanError};
 
 /// The scan after DE: a 0.25° grid (1440 samples on a full turn) besides the
-/// breakpoints; refinement to 1e-6°; basins within 2 % of the best sample refined.
+/// breakpoints; refinement to 1e-6°; basins within 2 % of the best sample refined,
+/// at most 64 (some 30 evaluations each).
 pub const SCAN: ScanSettings = ScanSettings {
     step: 0.25,
     tolerance: 1e-6,
     margin: 0.02,
+    max_refined: 64,
 };
 
 /// The angle chosen, with the reports and timings of both stages.

@@ -458,7 +458,11 @@ async fn zigzag_answers_the_angle_and_cost_without_a_path() {
     let poly = fm2cover::examples::paper().area.polygon.unwrap();
     let cost = fm2cover::coverage::cost(&poly, alpha, 80.0);
     assert!((v["cost_m"].as_f64().unwrap() - cost).abs() < 1e-6 * cost);
-    assert_eq!(v["de"]["best"]["cost_m"], v["cost_m"]);
+    // The reported α is the optimum's; DE's best is never below it.
+    assert_eq!(v["optimum"]["cost_m"], v["cost_m"]);
+    assert_eq!(v["optimum"]["alpha_deg"], v["alpha_deg"]);
+    assert!(v["de"]["best"]["cost_m"].as_f64().unwrap() >= cost);
+    assert!(["scan", "de"].contains(&v["optimum"]["found_by"].as_str().unwrap()));
     app.stop().await.unwrap();
 }
 

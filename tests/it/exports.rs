@@ -260,11 +260,17 @@ fn the_qgc_plan_reads_back_field_by_field_with_absolute_altitudes() {
         assert!((alt - w.points[k][2]).abs() < 1e-9, "item {k}: {alt}");
         assert_position(k, lon, lat);
     }
-    // The first and last items are the path's ends.
+    // The first and last items are the path's ends (to 1e-9 m: serde_json reads a
+    // float back up to one unit in the last place off).
     let first = items[0]["params"].as_array().unwrap();
     let last = items[items.len() - 1]["params"].as_array().unwrap();
-    assert_eq!(first[6].as_f64(), Some(ex.result.path[0][2]));
-    assert_eq!(last[6].as_f64(), Some(ex.result.path.last().unwrap()[2]));
+    let ends = [ex.result.path[0][2], ex.result.path.last().unwrap()[2]];
+    for (item, end) in [first, last].into_iter().zip(ends) {
+        assert!(
+            (item[6].as_f64().unwrap() - end).abs() < 1e-9,
+            "{item:?} vs {end}"
+        );
+    }
 }
 
 #[test]
