@@ -156,6 +156,7 @@ fn seeds_1_to_20_give_the_sweeps_optimum_on_the_example_and_four_other_areas() {
         );
         let (reference, at) = sweep(&poly, d, 36_000);
         let mut alphas = Vec::new();
+        let mut de_excess: Vec<f64> = Vec::new();
         for seed in 1..=20 {
             mission.params.de.seed = seed;
             let r = plan::best_zigzag(&mission, &Control::new()).unwrap();
@@ -170,6 +171,7 @@ fn seeds_1_to_20_give_the_sweeps_optimum_on_the_example_and_four_other_areas() {
             assert_eq!(r.optimum.cost_m, r.cost_m);
             assert!(r.optimum.de_excess >= 0.0);
             alphas.push((r.alpha_deg, r.cost_m, r.optimum.found_by));
+            de_excess.push(r.optimum.de_excess);
             if seed == 1 {
                 println!(
                     "{name}: scan {} evaluations, {} breakpoints, {} refined, {:.3} ms; DE {:.3} ms, excess {:.4} %",
@@ -192,9 +194,40 @@ fn seeds_1_to_20_give_the_sweeps_optimum_on_the_example_and_four_other_areas() {
             .map(|a| a.0)
             .collect();
         assert!(scans.windows(2).all(|w| w[0] == w[1]), "{name}: {scans:?}");
+        let worst = de_excess.iter().copied().fold(0.0, f64::max);
+        let off = de_excess.iter().filter(|&&e| e > COST_RTOL).count();
         println!(
-            "{name}: α {:.4}°, Ct {least:.3} m; sweep {reference:.3} m at {at}°",
-            alphas[0].0
+            "{name}: α {:.4}°, Ct {least:.3} m; sweep {reference:.3} m at {at}°; \
+             DE alone above it by up to {:.3} %, by more than 0.01 % for {off} of 20 seeds",
+            alphas[0].0,
+            100.0 * worst
+        );
+    }
+}
+
+#[test]
+fn on_the_papers_partial_range_the_optimum_is_that_ranges_and_inside_it() {
+    let limits = Limits::default();
+    for (name, req) in areas() {
+        let mut mission = req.parse(&limits).unwrap();
+        mission.params.angle_range_deg = [1.0, 89.0];
+        let (poly, d) = (
+            mission.area.vertices().to_vec(),
+            mission.params.band_spacing_m,
+        );
+        let reference = (0..=8800)
+            .map(|k| coverage::cost(&poly, 1.0 + k as f64 * 0.01, d))
+            .fold(f64::INFINITY, f64::min);
+        let r = plan::best_zigzag(&mission, &Control::new()).unwrap();
+        assert!(
+            (1.0..=89.0).contains(&r.alpha_deg),
+            "{name}: {}",
+            r.alpha_deg
+        );
+        assert!(
+            r.cost_m <= reference * (1.0 + COST_RTOL),
+            "{name}: {} vs sweep {reference} over [1°, 89°]",
+            r.cost_m
         );
     }
 }
