@@ -46,7 +46,7 @@ pub fn breakpoints(polygon: &[[f64; 2]], spacing_m: f64) -> Vec<f64> {
     let mut out = edge_directions(ring, 0.5 * spacing_m);
     let hull = convex_hull(ring);
     if hull.len() >= 3 {
-        out.extend(count_changes(&hull, spacing_m));
+        out.extend(count_changes(&hull, ring, spacing_m));
     }
     out.sort_by(f64::total_cmp);
     out.dedup();
@@ -79,7 +79,13 @@ fn edge_directions(ring: &[[f64; 2]], min_len: f64) -> Vec<f64> {
 /// directions themselves. So both change only at edge directions (and their
 /// opposites), and one walk round the sorted events keeps the pair (rotating
 /// calipers): O(h log h).
-fn count_changes(hull: &[[f64; 2]], spacing: f64) -> Vec<f64> {
+///
+/// The same walk finds where a vertex of `ring` that is a local extreme of the
+/// offset along the boundary (a tip) crosses a strip boundary: n(α)·(p − p_min) = jD.
+/// In a concave area the tip then enters or leaves a strip that held none of the
+/// polygon near it, so that strip's extent, and Ct, jump. Skipped when
+/// vertices × hull vertices exceeds [`MAX_TIP_PAIRS`].
+fn count_changes(hull: &[[f64; 2]], ring: &[[f64; 2]], spacing: f64) -> Vec<f64> {
     let h = hull.len();
     // (angle, the extreme that changes: true for the greatest, and its new vertex).
     let mut events: Vec<(f64, bool, usize)> = Vec::with_capacity(2 * h);
@@ -115,11 +121,38 @@ fn count_changes(hull: &[[f64; 2]], spacing: f64) -> Vec<f64> {
             }
         }
         let (from, to) = arc(i);
-        if to > from && !arc_roots(hull[hi], hull[lo], from, to, spacing, &mut out) {
+        if to <= from {
+            continue;
+        }
+        if !arc_roots(hull[hi], hull[lo], from, to, spacing, &mut out) {
             break;
+        }
+        if ring.len().saturating_mul(h) <= MAX_TIP_PAIRS {
+            let mut roots = Vec::new();
+            for k in 0..ring.len() {
+                roots.clear();
+                arc_roots(ring[k], hull[lo], from, to, spacing, &mut roots);
+                out.extend(roots.iter().filter(|&&a| is_tip(ring, k, a)));
+            }
+            if out.len() >= MAX_COUNT_BREAKS {
+                break;
+            }
         }
     }
     out
+}
+
+/// Most vertices × hull vertices for which tip crossings are derived.
+pub const MAX_TIP_PAIRS: usize = 1 << 18;
+
+/// Whether vertex `k` of `ring` is a local extreme of n(α)·p along the boundary.
+fn is_tip(ring: &[[f64; 2]], k: usize, alpha: f64) -> bool {
+    let (_, n) = axes(alpha);
+    let len = ring.len();
+    let t = dot(ring[k], n);
+    let before = dot(ring[(k + len - 1) % len], n) - t;
+    let after = dot(ring[(k + 1) % len], n) - t;
+    before * after > 0.0
 }
 
 /// Pushes the roots of w(α) = mD on the arc [from, to] where the extreme vertices

@@ -47,7 +47,7 @@ pub struct ScanOutcome {
     pub x: f64,
     /// The objective there (a NaN is read as +∞).
     pub cost: f64,
-    /// Points sampled: the grid and the breakpoints within the interval.
+    /// Points sampled: the grid and both sides of the breakpoints within the interval.
     pub samples: usize,
     /// Local minima refined.
     pub refined: usize,
@@ -100,15 +100,16 @@ const GOLDEN: f64 = 0.381_966_011_250_105_1;
 /// Minimises `objective` over `interval` by a scan and golden-section refinement.
 ///
 /// 1. Samples: the grid `lo + k·step` (and `hi` on a bounded interval) together with
-///    every `breakpoint` in the interval (taken modulo the period on a circle),
-///    sorted. Points closer than `tolerance` to the previous one are dropped.
+///    both sides of every `breakpoint` (b ± 2·`tolerance`) in the interval (taken
+///    modulo the period on a circle), sorted. Points closer than `tolerance` to the
+///    previous one are dropped.
 /// 2. Local minima of the samples: a sample below its left neighbour and not above
 ///    its right one (the first of a plateau), the ends counting with their one
 ///    neighbour on a bounded interval; the best sample always counts.
 /// 3. Each local minimum within `margin` of the best sample, best first and at most
-///    `max_refined` of them, is refined
-///    by golden section within its two neighbours until the bracket is narrower than
-///    `tolerance`; the least value seen anywhere is the answer.
+///    `max_refined` of them, is refined by golden section within its two neighbours
+///    until the bracket is narrower than `tolerance`; the least value seen anywhere
+///    is the answer.
 ///
 /// The samples are evaluated on the current rayon pool, the refinements on the
 /// calling thread. Deterministic: the same inputs give bitwise the same outcome,
@@ -215,7 +216,13 @@ fn sample_points(
     if !periodic {
         xs.push(hi);
     }
-    for &b in breakpoints.iter().filter(|b| b.is_finite()) {
+    // Each breakpoint on both sides: the objective may jump there either way, and
+    // the lower side's basin can be narrower than anything else would see.
+    let sides = breakpoints
+        .iter()
+        .filter(|b| b.is_finite())
+        .flat_map(|&b| [b - 2.0 * tolerance, b + 2.0 * tolerance]);
+    for b in sides {
         if periodic {
             xs.push(lo + (b - lo).rem_euclid(width));
         } else if (lo..=hi).contains(&b) {
@@ -498,6 +505,29 @@ mod tests {
         let some = minimize_scan(f, &interval, &[], &pruned, &Control::new()).unwrap();
         assert_eq!(some.refined, 2, "0.9 is more than 20 % above 0.7");
         assert_eq!(some.x, all.x);
+    }
+
+    #[test]
+    fn refine_improves_a_point_within_its_reach_and_stays_inside_the_walls() {
+        let interval = Interval {
+            lo: 0.0,
+            hi: 10.0,
+            periodic: false,
+        };
+        let f = |x: f64| (x - 0.3).powi(2);
+        let out = refine(f, &interval, 0.5, 1.0, 1e-10, &Control::new()).unwrap();
+        assert!((out.x - 0.3).abs() < 1e-6 && out.cost <= f(0.5));
+        // The least x is at the wall, 0.5 away: reached, never passed.
+        let out = refine(|x| x, &interval, 0.5, 1.0, 1e-10, &Control::new()).unwrap();
+        assert!(out.x >= 0.0 && out.x < 1e-8, "{}", out.x);
+        // On a circle the bracket crosses the period and the answer is wrapped.
+        let circle = Interval {
+            periodic: true,
+            ..interval
+        };
+        let g = |x: f64| ((x - 9.9) * std::f64::consts::TAU / 10.0).cos() * -1.0;
+        let out = refine(g, &circle, 0.2, 1.0, 1e-10, &Control::new()).unwrap();
+        assert!((out.x - 9.9).abs() < 1e-5, "{}", out.x);
     }
 
     #[test]
