@@ -1,6 +1,7 @@
 //! Where Ct(α) breaks: the angles at which the band count changes (a jump of at
-//! least one arc, πD/2) and the angles at which the bands are parallel to an edge
-//! (a kink, and for convex areas the usual place of the minimum).
+//! least one arc, πD/2), at which a tip of a concave boundary crosses a strip
+//! boundary (a jump of a strip's extent), and at which the bands are parallel to an
+//! edge (a kink, and for convex areas the usual place of the minimum).
 //!
 //! The band count is ⌈w(α)/D⌉, with w(α) the area's width across the bands: the
 //! spread of n(α)·p over the vertices, equal to that of the convex hull. Between two
@@ -15,7 +16,7 @@ pub const MAX_COUNT_BREAKS: usize = 1 << 16;
 
 /// Every angle in [0°, 360°) at which Ct(α) over `polygon` with band spacing
 /// `spacing_m` breaks: the direction and its opposite of each edge at least D/2
-/// long, and each α where the
+/// long, each α where a boundary tip crosses a strip boundary, and each α where the
 /// width across the bands is a whole multiple of the spacing (up to
 /// [`MAX_COUNT_BREAKS`] of those), sorted. Empty for degenerate input.
 ///
