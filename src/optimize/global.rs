@@ -525,7 +525,7 @@ mod tests {
             periodic: true,
             ..interval
         };
-        let g = |x: f64| ((x - 9.9) * std::f64::consts::TAU / 10.0).cos() * -1.0;
+        let g = |x: f64| -((x - 9.9) * std::f64::consts::TAU / 10.0).cos();
         let out = refine(g, &circle, 0.2, 1.0, 1e-10, &Control::new()).unwrap();
         assert!((out.x - 9.9).abs() < 1e-5, "{}", out.x);
     }

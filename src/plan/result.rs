@@ -50,8 +50,9 @@ pub enum OptimumSource {
 
 /// The global optimum of Ct over the angle range, and how it was found: DE (the
 /// paper's method, its statistics in `de`), then a deterministic scan of Ct on a
-/// uniform grid and at every angle where the band count changes or the bands are
-/// parallel to an edge, each promising local minimum refined by golden section.
+/// uniform grid and on both sides of every angle where Ct breaks (the band count
+/// changes, a boundary tip crosses a strip boundary, the bands are parallel to an
+/// edge), each promising local minimum refined by golden section.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct OptimumReport {
     /// The stage whose α is reported.
@@ -65,7 +66,7 @@ pub struct OptimumReport {
     pub de_excess: f64,
     /// Ct evaluations of the scan and the refinements, DE's not included.
     pub evaluations: usize,
-    /// Angles where Ct breaks (band count changes, bands parallel to an edge), each sampled.
+    /// Angles where Ct breaks, each sampled on both sides.
     pub breakpoints: usize,
     /// Local minima of the samples refined by golden section.
     pub refined: usize,
