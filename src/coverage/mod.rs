@@ -1,11 +1,15 @@
 //! Zigzag bands for one angle, the cost Ct(α), and coverage metrics.
 
+pub mod clip;
+pub mod footprint;
 pub mod metrics;
+pub mod suffix;
 pub mod zigzag;
 
-pub use metrics::{
-    footprint_coverage, notch_length, outside_length, strip_coverage, SuffixFootprints,
-};
+pub use clip::outside_length;
+pub use footprint::footprint_coverage;
+pub use metrics::{notch_length, strip_coverage};
+pub use suffix::SuffixFootprints;
 pub use zigzag::{cost, zigzag, Arc, Band, Zigzag, MAX_ARC_SEGMENTS, MAX_BANDS, MIN_ARC_SEGMENTS};
 
 #[cfg(test)]

@@ -9,7 +9,18 @@ use proptest::prelude::*;
 
 use super::zigzag::{axes, dot};
 use super::*;
+use crate::control::Control;
 use crate::geometry::{dist2, length2};
+
+/// [`super::footprint_coverage`] never cancelled.
+fn footprint_coverage(polygon: &[[f64; 2]], path: &[[f64; 2]], half_width: f64) -> (f64, f64) {
+    super::footprint_coverage(polygon, path, half_width, &Control::new()).unwrap()
+}
+
+/// [`super::outside_length`] never cancelled.
+fn outside_length(polygon: &[[f64; 2]], path: &[[f64; 2]]) -> (f64, f64) {
+    super::outside_length(polygon, path, &Control::new()).unwrap()
+}
 
 fn rect(w: f64, h: f64) -> Vec<[f64; 2]> {
     vec![[0.0, 0.0], [w, 0.0], [w, h], [0.0, h]]
@@ -701,7 +712,7 @@ fn suffix_footprints_give_the_coverage_of_a_new_head_on_an_old_tail() {
     }
     let chunk = SuffixFootprints::CHUNK;
     assert!(old.len() > 4 * chunk, "{} points", old.len());
-    let held = SuffixFootprints::new(&poly, &old, 30.0);
+    let held = SuffixFootprints::new(&poly, &old, 30.0, &Control::new()).unwrap();
     for cut in [
         0,
         1,
@@ -715,7 +726,7 @@ fn suffix_footprints_give_the_coverage_of_a_new_head_on_an_old_tail() {
         // A detour from outside the area, then the old path from `cut` on.
         let mut path = vec![[-10.0, -10.0], [50.0, 150.0]];
         path.extend_from_slice(&old[cut..]);
-        let (area, f) = held.coverage(&path, old.len() - cut);
+        let (area, f) = held.coverage(&path, old.len() - cut, &Control::new()).unwrap();
         let (whole_area, whole) = footprint_coverage(&poly, &path, 30.0);
         assert_eq!(area, whole_area);
         // Only where the chunks are simplified differs (1 % of the half width).
@@ -724,17 +735,17 @@ fn suffix_footprints_give_the_coverage_of_a_new_head_on_an_old_tail() {
     // Nothing shared, or the whole held path: the same as the whole footprint.
     let path = vec![[0.0, 0.0], [400.0, 300.0]];
     assert_eq!(
-        held.coverage(&path, 0),
+        held.coverage(&path, 0, &Control::new()).unwrap(),
         footprint_coverage(&poly, &path, 30.0)
     );
-    let (_, f) = held.coverage(&old, old.len());
+    let (_, f) = held.coverage(&old, old.len(), &Control::new()).unwrap();
     assert!((f - footprint_coverage(&poly, &old, 30.0).1).abs() < 1e-3);
     // A degenerate half width covers nothing, as footprint_coverage.
-    let none = SuffixFootprints::new(&poly, &old, 0.0);
-    assert_eq!(none.coverage(&old, old.len()), (120_000.0, 0.0));
+    let none = SuffixFootprints::new(&poly, &old, 0.0, &Control::new()).unwrap();
+    assert_eq!(none.coverage(&old, old.len(), &Control::new()).unwrap(), (120_000.0, 0.0));
     // A degenerate area: nothing, as footprint_coverage.
-    let flat = SuffixFootprints::new(&[[0.0, 0.0], [1.0, 1.0]], &old, 30.0);
-    assert_eq!(flat.coverage(&old, old.len()), (0.0, 0.0));
+    let flat = SuffixFootprints::new(&[[0.0, 0.0], [1.0, 1.0]], &old, 30.0, &Control::new()).unwrap();
+    assert_eq!(flat.coverage(&old, old.len(), &Control::new()).unwrap(), (0.0, 0.0));
 }
 
 proptest! {

@@ -255,7 +255,7 @@ impl Jobs {
                 });
         let planner = Arc::clone(&self.planner);
         let outcome = match self.guarded(&control, |c| planner(input, c)) {
-            Ok(planned) => Outcome::Succeeded(self.hold(id, planned)),
+            Ok(planned) => Outcome::Succeeded(self.hold(id, planned, &control)),
             Err(RunError::Failed(f)) => Outcome::Failed(f),
             Err(RunError::Cancelled | RunError::Rejected(_)) => Outcome::Cancelled,
         };
@@ -282,18 +282,21 @@ impl Jobs {
 
     /// Build and hold what replans of a succeeded job reuse, before its result
     /// shows, so that a replan naming a succeeded job finds it (within the budget).
-    fn hold(&self, id: Uuid, planned: Planned) -> Arc<PlanResult> {
+    /// A cancel while it builds (DELETE, shutdown) leaves the plan without it.
+    fn hold(&self, id: Uuid, planned: Planned, control: &Control) -> Arc<PlanResult> {
         let Planned { result, keep } = planned;
         let result = Arc::new(result);
         if let Some((request, problem)) = keep.filter(|_| self.held.enabled()) {
             let r = Arc::clone(&result);
-            match catch_unwind(AssertUnwindSafe(|| HeldPlan::new(request, problem, r))) {
-                Ok(h) => {
+            let built = || HeldPlan::build(request, problem, r, control);
+            match catch_unwind(AssertUnwindSafe(built)) {
+                Ok(Ok(h)) => {
                     metrics::histogram!("fm2cover_held_plan_build_seconds")
                         .record(h.build_ms() / 1e3);
                     self.held.insert(id, h);
                 }
                 // The plan stands; only its replans will parse the map again.
+                Ok(Err(_)) => tracing::info!(job = %id, "the held plan's build was cancelled"),
                 Err(_) => tracing::error!(job = %id, "building the held plan panicked"),
             }
         }
@@ -583,7 +586,9 @@ mod tests {
         let one = {
             let mission = crate::examples::paper().parse(&Limits::default()).unwrap();
             let result = crate::plan::plan(&mission, &Limits::default(), &Control::new()).unwrap();
-            HeldPlan::new(crate::examples::paper(), mission, Arc::new(result)).bytes()
+            HeldPlan::build(crate::examples::paper(), mission, Arc::new(result), &Control::new())
+                .unwrap()
+                .bytes()
         };
         assert!(one > 118 * 87 * 24, "{one} bytes");
         // Room for one and a half: the second job's plan pushes the first one's out.

@@ -88,7 +88,7 @@ pub fn plan(
     );
     let xy: Vec<[f64; 2]> = path.points.iter().map(|p| [p[0], p[1]]).collect();
     let (area_m2, covered_fraction) =
-        coverage::footprint_coverage(mission.area.vertices(), &xy, p.band_spacing_m / 2.0);
+        coverage::footprint_coverage(mission.area.vertices(), &xy, p.band_spacing_m / 2.0, control)?;
     let path_length_m = crate::geometry::length3(&path.points);
     let metrics = elapsed_ms(t);
     control.report(Stage::Done, 1.0);
@@ -157,8 +157,12 @@ pub fn plan_zigzag(mission: &Mission, control: &Control) -> Result<ZigzagResult,
     // exact and the buffer cheap.
     let coarse = coverage::zigzag(mission.area.vertices(), zz.alpha_deg, zz.band_spacing_m)
         .polyline(f64::INFINITY);
-    let (area_m2, covered_fraction) =
-        coverage::footprint_coverage(mission.area.vertices(), &coarse, zz.band_spacing_m / 2.0);
+    let (area_m2, covered_fraction) = coverage::footprint_coverage(
+        mission.area.vertices(),
+        &coarse,
+        zz.band_spacing_m / 2.0,
+        control,
+    )?;
     zz.coverage.area_m2 = area_m2;
     zz.coverage.covered_fraction = covered_fraction;
     zz.timings_ms.metrics += elapsed_ms(t);
@@ -216,7 +220,8 @@ pub fn best_zigzag(mission: &Mission, control: &Control) -> Result<ZigzagResult,
     let alpha = outcome.best.x[0];
     let zz: Zigzag = coverage::zigzag(polygon, alpha, d);
     let line = zz.polyline(ARC_STEP_M);
-    let (outside, _) = coverage::outside_length(polygon, &line);
+    control.checkpoint()?;
+    let (outside, _) = coverage::outside_length(polygon, &line, control)?;
     Ok(ZigzagResult {
         alpha_deg: alpha,
         cost_m: zz.cost_m,

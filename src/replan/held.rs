@@ -7,6 +7,7 @@ use std::time::Instant;
 use super::along::Along;
 use super::request::ReplanRequest;
 use super::{ms, ARC_STEP_M};
+use crate::control::{Cancelled, Control};
 use crate::coverage;
 use crate::plan::PlanResult;
 use crate::request::{FieldError, Mission, PlanRequest};
@@ -30,17 +31,27 @@ pub struct HeldPlan {
 }
 
 impl HeldPlan {
-    /// Keep `result`, planned from `request` (already parsed into `mission`).
-    pub fn new(request: PlanRequest, mission: Mission, result: Arc<PlanResult>) -> Self {
+    /// Keep `result`, planned from `request` (already parsed into `mission`);
+    /// `control` is polled while the footprints are built.
+    pub fn build(
+        request: PlanRequest,
+        mission: Mission,
+        result: Arc<PlanResult>,
+        control: &Control,
+    ) -> Result<Self, Cancelled> {
         let t = Instant::now();
         let p = &mission.params;
         let zigzag = coverage::zigzag(mission.area.vertices(), result.alpha_deg, p.band_spacing_m);
         let line = zigzag.polyline(ARC_STEP_M);
         let params = Along::new(&line).project_path(&result.path);
         let xy: Vec<[f64; 2]> = result.path.iter().map(|q| [q[0], q[1]]).collect();
-        let footprints =
-            coverage::SuffixFootprints::new(mission.area.vertices(), &xy, p.band_spacing_m / 2.0);
-        Self {
+        let footprints = coverage::SuffixFootprints::new(
+            mission.area.vertices(),
+            &xy,
+            p.band_spacing_m / 2.0,
+            control,
+        )?;
+        Ok(Self {
             request,
             mission,
             result,
@@ -49,7 +60,7 @@ impl HeldPlan {
             params,
             footprints,
             build_ms: ms(t),
-        }
+        })
     }
 
     /// Time it took to build what a replan reuses (ms).

@@ -113,7 +113,7 @@ fn replan_with(
         old_path,
         fm2: ms(t),
     };
-    Ok(report::build(&input, held, &old, new, clock, control))
+    Ok(report::build(&input, held, &old, new, clock, control)?)
 }
 
 use crate::control::elapsed_ms as ms;

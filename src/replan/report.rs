@@ -11,7 +11,7 @@ use super::ms;
 use super::old_path::OldPath;
 use super::request::Input;
 use super::splice::NewPath;
-use crate::control::{Control, Stage};
+use crate::control::{Cancelled, Control, Stage};
 use crate::coverage;
 use crate::export::waypoints::{self, Waypoints};
 use crate::geometry::{dist3, distance_to_segment, length3};
@@ -81,7 +81,7 @@ pub(super) fn build(
     new: NewPath,
     clock: Clock,
     control: &Control,
-) -> ReplanResult {
+) -> Result<ReplanResult, Cancelled> {
     let t = Instant::now();
     let (map, p) = (&input.mission.map, &input.mission.params);
     let shared = old.full.len().saturating_sub(new.tail_start);
@@ -91,21 +91,24 @@ pub(super) fn build(
     let waypoints = waypoints(input, held, old, &new.points, shared);
     let xy: Vec<[f64; 2]> = new.points.iter().map(|q| [q[0], q[1]]).collect();
     let (area_m2, covered_fraction) = match held {
-        Held::Plan(h) => h.footprints.coverage(&xy, shared),
-        _ => {
-            coverage::footprint_coverage(input.mission.area.vertices(), &xy, p.band_spacing_m / 2.0)
-        }
+        Held::Plan(h) => h.footprints.coverage(&xy, shared, control)?,
+        _ => coverage::footprint_coverage(
+            input.mission.area.vertices(),
+            &xy,
+            p.band_spacing_m / 2.0,
+            control,
+        )?,
     };
     let zigzag_outside_m = match held.result() {
         Some(r) => r.coverage.zigzag_outside_m,
-        None => coverage::outside_length(input.mission.area.vertices(), input.along.line()).0,
+        None => coverage::outside_length(input.mission.area.vertices(), input.along.line(), control)?.0,
     };
     let metrics = ms(t);
     control.report(Stage::Done, 1.0);
     let local = new.local;
     let ft = local.map(|l| l.timings).unwrap_or_default();
     let zz = &input.zigzag;
-    ReplanResult {
+    Ok(ReplanResult {
         plan: PlanResult {
             alpha_deg: input.alpha_deg,
             cost_m: zz.cost_m,
@@ -140,7 +143,7 @@ pub(super) fn build(
             },
         },
         changes,
-    }
+    })
 }
 
 /// What changed. The spliced tail (the last `shared` points) is the old path itself:

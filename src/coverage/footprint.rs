@@ -1,0 +1,343 @@
+//! The camera footprint of a path over the area, measured on horizontal scanlines:
+//! on each row, the intervals the path's capsules (segment ⊕ disc of the half width)
+//! cut from the row, merged and intersected with the polygon's own intervals.
+//!
+//! A boolean union of the buffered path (geo) took 10 s and more on large plans and
+//! could not be interrupted; here the work is Σ over rows of the edges and segments
+//! that span the row, and the caller's [`Control`] is polled on every row. The
+//! covered area is the midpoint rule over rows of height at most D/64 (half width
+//! / 32): exact where the covered length is linear in y, within 0.06 % on a lone
+//! disc (its top and bottom), and within one row's height of the true area along
+//! an edge parallel to the rows.
+
+use super::zigzag::open_ring;
+use crate::control::{Cancelled, Control};
+
+/// Rows per half width: the row height is `half_width / ROWS_PER_HALF_WIDTH`.
+const ROWS_PER_HALF_WIDTH: f64 = 32.0;
+
+/// Most rows measured: a tiny half width over a tall area gets taller rows
+/// instead of unbounded work.
+const MAX_ROWS: f64 = 131_072.0;
+
+/// Twice the signed area of a ring, about its first vertex (for precision), halved
+/// and made positive: the area in m² (0 for a degenerate ring).
+pub(crate) fn ring_area(ring: &[[f64; 2]]) -> f64 {
+    let Some(&p0) = ring.first() else { return 0.0 };
+    let mut a2 = 0.0;
+    for k in 0..ring.len() {
+        let (p, q) = (ring[k], ring[(k + 1) % ring.len()]);
+        a2 += (p[0] - p0[0]) * (q[1] - p0[1]) - (q[0] - p0[0]) * (p[1] - p0[1]);
+    }
+    let a = 0.5 * a2.abs();
+    if a.is_finite() {
+        a
+    } else {
+        0.0
+    }
+}
+
+/// Rows of height `h`: row i is measured on the line y = y0 + (i + ½)·h.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Rows {
+    y0: f64,
+    h: f64,
+}
+
+impl Rows {
+    /// The rows of a footprint of `half_width` over an area from `y_lo` to `y_hi`,
+    /// measured only between `from` and `to` (where both the area and the path
+    /// are): rows of half_width / 32 from `y_lo`, or taller ones from `from` if
+    /// that would be more than [`MAX_ROWS`] between `from` and `to`.
+    pub(crate) fn new(y_lo: f64, half_width: f64, from: f64, to: f64) -> Self {
+        let h = half_width / ROWS_PER_HALF_WIDTH;
+        if (to - from) / h <= MAX_ROWS {
+            Self { y0: y_lo, h }
+        } else {
+            Self {
+                y0: from,
+                h: (to - from) / MAX_ROWS,
+            }
+        }
+    }
+
+    /// The rows whose lines lie in [from, to].
+    pub(crate) fn range(&self, from: f64, to: f64) -> std::ops::Range<usize> {
+        let first = ((from - self.y0) / self.h - 0.5).ceil().max(0.0);
+        let last = ((to - self.y0) / self.h - 0.5).floor() + 1.0;
+        // `as` saturates; the row count is bounded by construction.
+        first as usize..(last.max(first)) as usize
+    }
+
+    pub(crate) fn y(&self, i: usize) -> f64 {
+        self.y0 + (i as f64 + 0.5) * self.h
+    }
+}
+
+/// The polygon's intervals on each row, from a sweep over its edges sorted by
+/// their lower end: each row sees only the edges that span it.
+pub(crate) struct PolygonRows {
+    /// Edges as (y_min, y_max, a, b), by y_min.
+    edges: Vec<(f64, f64, [f64; 2], [f64; 2])>,
+    next: usize,
+    active: Vec<usize>,
+    xs: Vec<f64>,
+}
+
+impl PolygonRows {
+    pub(crate) fn new(ring: &[[f64; 2]]) -> Self {
+        let mut edges: Vec<_> = (0..ring.len())
+            .map(|k| {
+                let (a, b) = (ring[k], ring[(k + 1) % ring.len()]);
+                (a[1].min(b[1]), a[1].max(b[1]), a, b)
+            })
+            .filter(|e| e.0 < e.1)
+            .collect();
+        edges.sort_by(|p, q| p.0.total_cmp(&q.0));
+        Self {
+            edges,
+            next: 0,
+            active: Vec::new(),
+            xs: Vec::new(),
+        }
+    }
+
+    /// Fills `out` with the polygon's intervals on the line `y`, in order. Rows
+    /// must be asked for in increasing `y`. An edge counts when y_min ≤ y < y_max
+    /// (the half-open rule: a vertex on the line is counted once or not at all).
+    pub(crate) fn intervals(&mut self, y: f64, out: &mut Vec<[f64; 2]>) {
+        while self.next < self.edges.len() && self.edges[self.next].0 <= y {
+            self.active.push(self.next);
+            self.next += 1;
+        }
+        let edges = &self.edges;
+        self.active.retain(|&k| edges[k].1 > y);
+        self.xs.clear();
+        for &k in &self.active {
+            let (_, _, a, b) = edges[k];
+            self.xs
+                .push(a[0] + (y - a[1]) / (b[1] - a[1]) * (b[0] - a[0]));
+        }
+        self.xs.sort_by(f64::total_cmp);
+        out.clear();
+        out.extend(self.xs.chunks_exact(2).map(|p| [p[0], p[1]]));
+    }
+}
+
+/// The path's capsules on each row, from a sweep over its segments sorted by their
+/// lower end (less the half width).
+pub(crate) struct PathRows {
+    r: f64,
+    /// Segments (a single point is a segment of zero length), by y_min − r.
+    segments: Vec<[[f64; 2]; 2]>,
+    next: usize,
+    active: Vec<usize>,
+}
+
+impl PathRows {
+    /// The capsules of `segments` with half width `r` (positive, finite).
+    pub(crate) fn new(mut segments: Vec<[[f64; 2]; 2]>, r: f64) -> Self {
+        segments.sort_by(|p, q| p[0][1].min(p[1][1]).total_cmp(&q[0][1].min(q[1][1])));
+        Self {
+            r,
+            segments,
+            next: 0,
+            active: Vec::new(),
+        }
+    }
+
+    /// The y range of the footprint, or `None` if there is no segment.
+    pub(crate) fn y_range(&self) -> Option<(f64, f64)> {
+        let lo = self.segments.first()?;
+        let hi = self
+            .segments
+            .iter()
+            .map(|s| s[0][1].max(s[1][1]))
+            .fold(f64::NEG_INFINITY, f64::max);
+        Some((lo[0][1].min(lo[1][1]) - self.r, hi + self.r))
+    }
+
+    /// Pushes onto `out` the interval each capsule cuts from the line `y` (unsorted,
+    /// unmerged). Rows must be asked for in increasing `y`.
+    pub(crate) fn push_intervals(&mut self, y: f64, out: &mut Vec<[f64; 2]>) {
+        let r = self.r;
+        let ymin = |s: &[[f64; 2]; 2]| s[0][1].min(s[1][1]);
+        while self.next < self.segments.len() && ymin(&self.segments[self.next]) - r <= y {
+            self.active.push(self.next);
+            self.next += 1;
+        }
+        let segments = &self.segments;
+        self.active
+            .retain(|&k| segments[k][0][1].max(segments[k][1][1]) + r >= y);
+        out.extend(
+            self.active
+                .iter()
+                .filter_map(|&k| capsule_interval(segments[k][0], segments[k][1], r, y)),
+        );
+    }
+}
+
+/// The interval that the capsule of `a`–`b` with radius `r` cuts from the line `y`.
+///
+/// The capsule is convex, so the cut is one interval, and its ends lie on the
+/// discs at `a` and `b` or on the two sides of the rectangle between them: the hull
+/// of the discs' chords and of the sides' crossings is the cut.
+fn capsule_interval(a: [f64; 2], b: [f64; 2], r: f64, y: f64) -> Option<[f64; 2]> {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut take = |x: f64| {
+        lo = lo.min(x);
+        hi = hi.max(x);
+    };
+    for p in [a, b] {
+        let dy = y - p[1];
+        if dy.abs() <= r {
+            let w = (r * r - dy * dy).max(0.0).sqrt();
+            take(p[0] - w);
+            take(p[0] + w);
+        }
+    }
+    let d = [b[0] - a[0], b[1] - a[1]];
+    let len = d[0].hypot(d[1]);
+    if len > 0.0 {
+        let n = [-d[1] / len * r, d[0] / len * r];
+        for sign in [1.0, -1.0] {
+            let (p, q) = (
+                [a[0] + sign * n[0], a[1] + sign * n[1]],
+                [b[0] + sign * n[0], b[1] + sign * n[1]],
+            );
+            if (p[1] - y) * (q[1] - y) <= 0.0 && p[1] != q[1] {
+                take(p[0] + (y - p[1]) / (q[1] - p[1]) * (q[0] - p[0]));
+            }
+        }
+    }
+    (lo <= hi).then_some([lo, hi])
+}
+
+/// Sorts `spans` and merges the overlapping ones in place.
+pub(crate) fn merge(spans: &mut Vec<[f64; 2]>) {
+    spans.sort_by(|p, q| p[0].total_cmp(&q[0]));
+    let mut out = 0;
+    for k in 0..spans.len() {
+        let s = spans[k];
+        if out > 0 && s[0] <= spans[out - 1][1] {
+            spans[out - 1][1] = spans[out - 1][1].max(s[1]);
+        } else {
+            spans[out] = s;
+            out += 1;
+        }
+    }
+    spans.truncate(out);
+}
+
+/// Length of the intersection of two sorted lists of disjoint intervals.
+pub(crate) fn overlap(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
+    let (mut i, mut j, mut total) = (0, 0, 0.0);
+    while i < a.len() && j < b.len() {
+        let lo = a[i][0].max(b[j][0]);
+        let hi = a[i][1].min(b[j][1]);
+        if hi > lo {
+            total += hi - lo;
+        }
+        if a[i][1] < b[j][1] {
+            i += 1;
+        } else {
+            j += 1;
+        }
+    }
+    total
+}
+
+/// The segments of a path: runs of finite points, a lone point as a segment of
+/// zero length (it still photographs a disc).
+pub(crate) fn segments(path: &[[f64; 2]]) -> Vec<[[f64; 2]; 2]> {
+    let mut out = Vec::new();
+    for run in path.split(|p| !(p[0].is_finite() && p[1].is_finite())) {
+        match run {
+            [] => {}
+            [p] => out.push([*p, *p]),
+            _ => out.extend(run.windows(2).map(|w| [w[0], w[1]])),
+        }
+    }
+    out
+}
+
+/// The polygon's y range.
+pub(crate) fn y_range(ring: &[[f64; 2]]) -> (f64, f64) {
+    ring.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+        (lo.min(p[1]), hi.max(p[1]))
+    })
+}
+
+/// The covered area (m²) on `rows` within `range`: Σ over rows of the row height
+/// times the length of the row inside both the polygon `ring` and the spans that
+/// `spans_of(row, y, out)` pushes (in any order, overlapping or not). Rows are
+/// visited in increasing order; `control` is polled on every row.
+pub(crate) fn sweep(
+    ring: &[[f64; 2]],
+    rows: Rows,
+    range: std::ops::Range<usize>,
+    control: &Control,
+    mut spans_of: impl FnMut(usize, f64, &mut Vec<[f64; 2]>),
+) -> Result<f64, Cancelled> {
+    let mut poly = PolygonRows::new(ring);
+    let (mut inside, mut spans) = (Vec::new(), Vec::new());
+    let mut covered = 0.0;
+    for i in range {
+        control.checkpoint()?;
+        let y = rows.y(i);
+        poly.intervals(y, &mut inside);
+        spans.clear();
+        spans_of(i, y, &mut spans);
+        merge(&mut spans);
+        covered += overlap(&inside, &spans);
+    }
+    Ok(covered * rows.h)
+}
+
+/// The area (m²) of a ring that is a proper polygon: at least 3 finite vertices
+/// (without a closing duplicate) and some area; `None` otherwise.
+pub(crate) fn proper_area(ring: &[[f64; 2]]) -> Option<f64> {
+    if ring.len() < 3 || ring.iter().any(|p| !(p[0].is_finite() && p[1].is_finite())) {
+        return None;
+    }
+    let area = ring_area(ring);
+    (area > 0.0).then_some(area)
+}
+
+/// Fraction of the polygon's area within `half_width_m` of the 2D polyline
+/// `path_xy`: the camera footprint of the flown path (buffer by D/2, round caps and
+/// joins). Returns (area of the polygon in m², covered fraction in [0, 1]).
+///
+/// Measured on rows (see the module's note on accuracy); `control` is polled on
+/// every row. Non-finite points split the path, and a lone point photographs a
+/// disc. A polygon that is degenerate (fewer than 3 vertices, zero area,
+/// non-finite) gives (0, 0); an empty path or a half width that is not positive and
+/// finite gives (area, 0).
+pub fn footprint_coverage(
+    polygon: &[[f64; 2]],
+    path_xy: &[[f64; 2]],
+    half_width_m: f64,
+    control: &Control,
+) -> Result<(f64, f64), Cancelled> {
+    let ring = open_ring(polygon);
+    let Some(area) = proper_area(ring) else {
+        return Ok((0.0, 0.0));
+    };
+    if !(half_width_m > 0.0 && half_width_m.is_finite()) {
+        return Ok((area, 0.0));
+    }
+    let mut path = PathRows::new(segments(path_xy), half_width_m);
+    let Some((f_lo, f_hi)) = path.y_range() else {
+        return Ok((area, 0.0));
+    };
+    let (p_lo, p_hi) = y_range(ring);
+    let (from, to) = (p_lo.max(f_lo), p_hi.min(f_hi));
+    if !(from < to) {
+        return Ok((area, 0.0));
+    }
+    let rows = Rows::new(p_lo, half_width_m, from, to);
+    let covered = sweep(ring, rows, rows.range(from, to), control, |_, y, out| {
+        path.push_intervals(y, out)
+    })?;
+    Ok((area, (covered / area).clamp(0.0, 1.0)))
+}
