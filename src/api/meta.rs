@@ -1,6 +1,7 @@
 //! Examples, liveness, readiness and metrics.
 
 use std::sync::atomic::Ordering;
+use std::time::Duration;
 
 use axum::extract::{Path, State};
 use axum::http::{header, HeaderValue, StatusCode};
@@ -67,12 +68,16 @@ pub async fn healthz() -> Json<Health> {
 /// Readiness and load.
 #[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct Readiness {
-    /// `ready`, or `shutting_down`.
+    /// `ready`; `shutting_down`; or `workers_stuck` when every worker has been
+    /// running one plan for longer than the job time limit plus one second (a plan
+    /// that did not stop at its deadline), so that no new plan could start.
     pub status: String,
     /// Planning worker threads.
     pub workers: usize,
     /// Plans running now.
     pub running: usize,
+    /// Workers running one plan for longer than the job time limit plus one second.
+    pub stuck: usize,
     /// Plans waiting for a worker.
     pub queue_depth: usize,
     /// Plans that may wait; beyond, 429.
@@ -83,30 +88,40 @@ pub struct Readiness {
 #[utoipa::path(get, path = "/readyz", tag = "operations",
     responses(
         (status = 200, description = "Ready", body = Readiness),
-        (status = 503, description = "Shutting down", body = Readiness),
+        (status = 503, description = "Shutting down (`status: shutting_down`), or every worker \
+            stuck in a plan past the job time limit plus one second (`status: workers_stuck`)",
+            body = Readiness),
     ))]
 pub async fn readyz(State(app): State<AppState>) -> Response {
     let pool = app.jobs.pool();
     let shutting_down = app.shutting_down.load(Ordering::SeqCst) || pool.is_closed();
+    let stuck = pool.busy_longer_than(app.jobs.settings().time_limit + STUCK_AFTER_DEADLINE);
+    let status = if shutting_down {
+        "shutting_down"
+    } else if stuck >= pool.workers() {
+        "workers_stuck"
+    } else {
+        "ready"
+    };
     let body = Readiness {
-        status: if shutting_down {
-            "shutting_down"
-        } else {
-            "ready"
-        }
-        .into(),
+        status: status.into(),
         workers: pool.workers(),
         running: pool.running(),
+        stuck,
         queue_depth: pool.queue_depth(),
         queue_capacity: pool.capacity(),
     };
-    let status = if shutting_down {
-        StatusCode::SERVICE_UNAVAILABLE
-    } else {
+    let code = if status == "ready" {
         StatusCode::OK
+    } else {
+        StatusCode::SERVICE_UNAVAILABLE
     };
-    (status, Json(body)).into_response()
+    (code, Json(body)).into_response()
 }
+
+/// How long past the job time limit a plan may take to reach its next checkpoint
+/// before its worker counts as stuck (DECISIONS: "A stuck worker").
+const STUCK_AFTER_DEADLINE: Duration = Duration::from_secs(1);
 
 /// Prometheus text: requests by route and status, plan stage durations, queue
 /// depth, jobs by status.

@@ -4,11 +4,12 @@
 //!
 //! A boolean union of the buffered path (geo) took 10 s and more on large plans and
 //! could not be interrupted; here the work is Σ over rows of the edges and segments
-//! that span the row, and the caller's [`Control`] is polled on every row. The
-//! covered area is the midpoint rule over rows of height at most D/64 (half width
-//! / 32): exact where the covered length is linear in y, within 0.06 % on a lone
-//! disc (its top and bottom), and within one row's height of the true area along
-//! an edge parallel to the rows.
+//! that span the row, and the caller's [`Control`] is polled on every row. Rows are
+//! half width / 32 high (D/64), and the covered fraction is the covered length over
+//! the polygon's length summed over the same rows, scaled by the exact area of the
+//! slab the rows span: exactly 1 where the footprint holds the whole area, exact
+//! where the covered length is linear in y, 0.06 % high on a lone disc (its top and
+//! bottom), and within one row's height along an edge parallel to the rows.
 
 use super::zigzag::open_ring;
 use crate::control::{Cancelled, Control};
@@ -268,10 +269,12 @@ pub(crate) fn y_range(ring: &[[f64; 2]]) -> (f64, f64) {
     })
 }
 
-/// The covered area (m²) on `rows` within `range`: Σ over rows of the row height
-/// times the length of the row inside both the polygon `ring` and the spans that
-/// `spans_of(row, y, out)` pushes (in any order, overlapping or not). Rows are
-/// visited in increasing order; `control` is polled on every row.
+/// The covered fraction of the polygon `ring` on `rows` within `range`: the length
+/// of each row inside both the polygon and the spans that `spans_of(row, y, out)`
+/// pushes (in any order, overlapping or not), over the length of the rows inside
+/// the polygon. Rows are visited in increasing order; `control` is polled on every
+/// row. A ratio of two sums over the same rows, so that it is exactly 1 where the
+/// spans hold the whole polygon, whatever the rows' error on its area.
 pub(crate) fn sweep(
     ring: &[[f64; 2]],
     rows: Rows,
@@ -281,7 +284,7 @@ pub(crate) fn sweep(
 ) -> Result<f64, Cancelled> {
     let mut poly = PolygonRows::new(ring);
     let (mut inside, mut spans) = (Vec::new(), Vec::new());
-    let mut covered = 0.0;
+    let (mut covered, mut chords) = (0.0, 0.0);
     for i in range {
         control.checkpoint()?;
         let y = rows.y(i);
@@ -290,8 +293,34 @@ pub(crate) fn sweep(
         spans_of(i, y, &mut spans);
         merge(&mut spans);
         covered += overlap(&inside, &spans);
+        chords += inside.iter().map(|s| s[1] - s[0]).sum::<f64>();
     }
-    Ok(covered * rows.h)
+    Ok(if chords > 0.0 {
+        (covered / chords).clamp(0.0, 1.0)
+    } else {
+        0.0
+    })
+}
+
+/// Area (m²) of the part of `ring` with y in [lo, hi]: the ring clipped to each
+/// half-plane in turn (Sutherland–Hodgman, exact for a convex clip region).
+pub(crate) fn area_between(ring: &[[f64; 2]], lo: f64, hi: f64) -> f64 {
+    let clip = |pts: &[[f64; 2]], keep: &dyn Fn(f64) -> bool, at: f64| {
+        let mut out = Vec::with_capacity(pts.len() + 2);
+        for k in 0..pts.len() {
+            let (a, b) = (pts[k], pts[(k + 1) % pts.len()]);
+            if keep(a[1]) {
+                out.push(a);
+            }
+            if keep(a[1]) != keep(b[1]) {
+                let w = (at - a[1]) / (b[1] - a[1]);
+                out.push([a[0] + w * (b[0] - a[0]), at]);
+            }
+        }
+        out
+    };
+    let above = clip(ring, &|y| y >= lo, lo);
+    ring_area(&clip(&above, &|y| y <= hi, hi))
 }
 
 /// The area (m²) of a ring that is a proper polygon: at least 3 finite vertices
@@ -336,8 +365,15 @@ pub fn footprint_coverage(
         return Ok((area, 0.0));
     }
     let rows = Rows::new(p_lo, half_width_m, from, to);
-    let covered = sweep(ring, rows, rows.range(from, to), control, |_, y, out| {
+    let fraction = sweep(ring, rows, rows.range(from, to), control, |_, y, out| {
         path.push_intervals(y, out)
     })?;
-    Ok((area, (covered / area).clamp(0.0, 1.0)))
+    // The rows measure the fraction of the slab [from, to] covered; the slab's
+    // own area is exact.
+    let slab = if from <= p_lo && to >= p_hi {
+        area
+    } else {
+        area_between(ring, from, to)
+    };
+    Ok((area, (fraction * slab / area).clamp(0.0, 1.0)))
 }

@@ -130,7 +130,7 @@ impl SuffixFootprints {
         let head_end = path_xy.len() - shared + (j * Self::CHUNK - tail);
         let mut head = PathRows::new(segments(&path_xy[..=head_end]), self.half_width_m);
         let start = held.range.start;
-        let covered = sweep(
+        let fraction = sweep(
             &held.ring,
             held.rows,
             held.range.clone(),
@@ -146,7 +146,7 @@ impl SuffixFootprints {
                 );
             },
         )?;
-        Ok((held.area, (covered / held.area).clamp(0.0, 1.0)))
+        Ok((held.area, fraction))
     }
 
     /// Memory held, in units of 16 bytes (for memory accounting).

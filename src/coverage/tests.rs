@@ -833,3 +833,119 @@ fn timing_report() {
         t.elapsed().as_secs_f64() * 1e3
     );
 }
+
+/// geo's boolean clip, what `outside_length` was before: the oracle of the
+/// crossing count.
+fn geo_outside_length(polygon: &[[f64; 2]], path: &[[f64; 2]]) -> f64 {
+    use geo::{BooleanOps, Euclidean, Length, LineString, MultiLineString, Polygon};
+    let ring = LineString::new(polygon.iter().map(|p| Coord { x: p[0], y: p[1] }).collect());
+    let line = LineString::new(path.iter().map(|p| Coord { x: p[0], y: p[1] }).collect());
+    Polygon::new(ring, vec![])
+        .clip(&MultiLineString::new(vec![line]), true)
+        .iter()
+        .map(|l| Euclidean.length(l))
+        .sum()
+}
+
+/// geo's buffer and union, what `footprint_coverage` was before (without its
+/// simplification): the oracle of the scanline rows.
+fn geo_footprint_fraction(polygon: &[[f64; 2]], path: &[[f64; 2]], r: f64) -> f64 {
+    use geo::{Area, BooleanOps, Buffer, LineString, MultiLineString, Polygon};
+    let ring = LineString::new(polygon.iter().map(|p| Coord { x: p[0], y: p[1] }).collect());
+    let area = Polygon::new(ring, vec![]);
+    let line = LineString::new(path.iter().map(|p| Coord { x: p[0], y: p[1] }).collect());
+    let footprint = MultiLineString::new(vec![line]).buffer(r);
+    area.intersection(&footprint).unsigned_area() / area.unsigned_area()
+}
+
+fn path_strategy() -> impl Strategy<Value = Vec<[f64; 2]>> {
+    prop::collection::vec((-1400.0f64..1400.0, -1400.0f64..1400.0), 2..12)
+        .prop_map(|pts| pts.into_iter().map(|(x, y)| [x, y]).collect())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(128))]
+
+    #[test]
+    fn outside_length_matches_geo_clipping_on_random_stars_and_paths(
+        poly in star_strategy(), path in path_strategy(),
+    ) {
+        // The stars are centred within ±1000 m with radii up to 300 m; the paths
+        // wander over ±1400 m, in and out of them.
+        let (ours, total) = outside_length(&poly, &path);
+        let geo = geo_outside_length(&poly, &path);
+        prop_assert!((ours - geo).abs() <= 1e-6 * total, "{} vs geo {}", ours, geo);
+    }
+
+    #[test]
+    fn zigzag_outside_length_matches_geo_clipping(
+        poly in star_strategy(), alpha in 0.0f64..360.0, d_frac in 0.05f64..0.5,
+    ) {
+        let line = zigzag(&poly, alpha, d_frac * size(&poly)).polyline(2.0);
+        let (ours, total) = outside_length(&poly, &line);
+        let geo = geo_outside_length(&poly, &line);
+        prop_assert!((ours - geo).abs() <= 1e-6 * total, "{} vs geo {}", ours, geo);
+    }
+}
+
+proptest! {
+    // geo's buffer is slow: fewer cases.
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    /// The rows' true circles are a little larger than geo's polygonal ones, and
+    /// the rows are within 0.06 % on a lone disc: 0.5 % of the area between the two.
+    #[test]
+    fn footprint_rows_match_geo_buffering_on_random_stars_and_paths(
+        poly in star_strategy(), path in path_strategy(), r in 10.0f64..120.0,
+    ) {
+        let (_, ours) = footprint_coverage(&poly, &path, r);
+        let geo = geo_footprint_fraction(&poly, &path, r);
+        prop_assert!((ours - geo).abs() <= 5e-3, "{} vs geo {}", ours, geo);
+    }
+}
+
+#[test]
+fn the_suffix_footprints_of_a_wholly_shared_path_are_its_footprint() {
+    let poly = star(300, 500.0, 0.5);
+    let line = zigzag(&poly, 33.0, 40.0).polyline(2.0);
+    let held = SuffixFootprints::new(&poly, &line, 20.0, &Control::new()).unwrap();
+    let (area, f) = footprint_coverage(&poly, &line, 20.0);
+    let (h_area, h) = held
+        .coverage(&line, line.len(), &Control::new())
+        .unwrap();
+    assert_eq!(area, h_area);
+    // The same rows, the same spans: equal up to the order of the sums.
+    assert_relative_eq!(f, h, max_relative = 1e-12);
+    assert!(f > 0.999, "{f}");
+}
+
+#[test]
+fn a_cancelled_control_stops_every_metric() {
+    let poly = star(10_000, 1000.0, 0.7);
+    let line = zigzag(&poly, 10.0, 41.0).polyline(2.0);
+    let stop = Control::new();
+    stop.cancel();
+    assert!(super::outside_length(&poly, &line, &stop).is_err());
+    assert!(super::footprint_coverage(&poly, &line, 20.5, &stop).is_err());
+    assert!(SuffixFootprints::new(&poly, &line, 20.5, &stop).is_err());
+    let held = SuffixFootprints::new(&poly, &line, 20.5, &Control::new()).unwrap();
+    assert!(held.coverage(&line, line.len() / 2, &stop).is_err());
+}
+
+#[test]
+fn a_star_of_ten_thousand_vertices_is_measured_like_a_simple_area() {
+    // Band lines cross ~hundreds of spikes each; the metrics still agree with what
+    // the bands say: every band is inside between its notch crossings.
+    let poly = star(10_000, 1000.0, 0.7);
+    let z = zigzag(&poly, 10.0, 41.0);
+    let line = z.polyline(2.0);
+    let (outside, total) = outside_length(&poly, &line);
+    assert_relative_eq!(total, length2(&line), max_relative = 1e-12);
+    // Outside: the notch crossings and at least the arcs.
+    let arcs = total - z.band_length_m;
+    assert!(outside >= notch_length(&poly, &z) + 0.5 * arcs, "{outside}");
+    assert!(outside <= total, "{outside} of {total}");
+    let (_, f) = footprint_coverage(&poly, &z.polyline(f64::INFINITY), 20.5);
+    assert!(f > 0.99, "{f}");
+}
+

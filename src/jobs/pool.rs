@@ -17,7 +17,7 @@
 use std::collections::VecDeque;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 type Task = Box<dyn FnOnce() + Send + 'static>;
 
@@ -62,6 +62,8 @@ struct State {
     /// Tasks waiting for a worker to be free.
     queue: VecDeque<Task>,
     running: usize,
+    /// When each worker started the task it runs now (`None` while it waits).
+    started: Vec<Option<Instant>>,
     closed: bool,
     dropped: bool,
 }
@@ -83,7 +85,10 @@ impl Pool {
             inner: Arc::new(Inner {
                 workers,
                 capacity,
-                state: Mutex::new(State::default()),
+                state: Mutex::new(State {
+                    started: vec![None; workers],
+                    ..State::default()
+                }),
                 handed: Condvar::new(),
             }),
         };
@@ -100,7 +105,7 @@ impl Pool {
             let inner = Arc::clone(&pool.inner);
             std::thread::Builder::new()
                 .name(format!("fm2cover-worker-{i}"))
-                .spawn(move || work(&inner, &threads))?;
+                .spawn(move || work(&inner, i, &threads))?;
         }
         Ok(pool)
     }
@@ -139,6 +144,19 @@ impl Pool {
     /// Tasks running now (or handed to a worker about to run them).
     pub fn running(&self) -> usize {
         self.inner.state().running
+    }
+
+    /// Workers that have been running their current task for longer than `limit`:
+    /// with `limit` the job time limit plus the second a plan has to stop in, the
+    /// workers stuck in a task that ignored its deadline.
+    pub fn busy_longer_than(&self, limit: Duration) -> usize {
+        let now = Instant::now();
+        self.inner
+            .state()
+            .started
+            .iter()
+            .filter(|s| s.is_some_and(|t| now.saturating_duration_since(t) > limit))
+            .count()
     }
 
     /// Worker threads.
@@ -189,8 +207,8 @@ impl Drop for Pool {
 
 /// A worker's loop: take a handed task, run it on `threads` and then the queue's next
 /// until the queue is empty, then wait for the next hand-over; end once the pool is
-/// dropped.
-fn work(inner: &Inner, threads: &rayon::ThreadPool) {
+/// dropped. Worker `me` records when it starts each task.
+fn work(inner: &Inner, me: usize, threads: &rayon::ThreadPool) {
     let mut state = inner.state();
     loop {
         let Some(mut task) = state.handed.pop_front() else {
@@ -201,6 +219,7 @@ fn work(inner: &Inner, threads: &rayon::ThreadPool) {
             continue;
         };
         loop {
+            state.started[me] = Some(Instant::now());
             drop(state);
             if threads
                 .install(|| catch_unwind(AssertUnwindSafe(task)))
@@ -209,6 +228,7 @@ fn work(inner: &Inner, threads: &rayon::ThreadPool) {
                 tracing::error!("a planning task panicked; the worker goes on");
             }
             state = inner.state();
+            state.started[me] = None;
             let next = state.queue.pop_front();
             metrics::gauge!("fm2cover_queue_depth").set(state.queue.len() as f64);
             match next {
@@ -305,6 +325,19 @@ mod tests {
         .unwrap();
         assert!(pool.wait_idle(Duration::from_secs(20)).await);
         assert_eq!(*all_saw_it.lock().unwrap(), Some(true));
+    }
+
+    #[tokio::test]
+    async fn a_worker_counts_as_busy_longer_than_a_limit_only_while_its_task_runs() {
+        let pool = Pool::new(2, 4).unwrap();
+        let (gate_tx, gate_rx) = mpsc::channel::<()>();
+        pool.try_submit(move || gate_rx.recv().unwrap()).unwrap();
+        std::thread::sleep(Duration::from_millis(150));
+        assert_eq!(pool.busy_longer_than(Duration::from_millis(100)), 1);
+        assert_eq!(pool.busy_longer_than(Duration::from_secs(60)), 0);
+        gate_tx.send(()).unwrap();
+        assert!(pool.wait_idle(Duration::from_secs(5)).await);
+        assert_eq!(pool.busy_longer_than(Duration::ZERO), 0);
     }
 
     #[tokio::test]

@@ -2,6 +2,7 @@
 
 mod access;
 mod api;
+mod cancel;
 mod cli;
 mod corpus;
 mod de_sweep;
