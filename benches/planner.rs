@@ -200,7 +200,13 @@ fn replan_mid_mission(cr: &mut Criterion) {
     let old = plan::plan(&parsed, &limits, &Control::new()).unwrap();
     let mission_for_held = parsed.clone();
     // What a job keeps: built once when it ends, outside the timed loop.
-    let held = HeldPlan::new(req.clone(), parsed, std::sync::Arc::new(old.clone()));
+    let held = HeldPlan::build(
+        req.clone(),
+        parsed,
+        std::sync::Arc::new(old.clone()),
+        &Control::new(),
+    )
+    .unwrap();
     let at = |f: f64| old.path[(f * old.path.len() as f64) as usize];
     let (pos, mid) = (at(0.4), at(0.5));
     let tower = NewObstacle {
@@ -275,7 +281,9 @@ fn replan_mid_mission(cr: &mut Criterion) {
                 let result = std::sync::Arc::new(old.clone());
                 (req.clone(), mission_for_held.clone(), result)
             },
-            |(request, mission, result)| HeldPlan::new(request, mission, result),
+            |(request, mission, result)| {
+                HeldPlan::build(request, mission, result, &Control::new()).unwrap()
+            },
             criterion::BatchSize::SmallInput,
         )
     });

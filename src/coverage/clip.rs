@@ -124,7 +124,10 @@ impl EdgeIndex {
         }
         ts.clear();
         ts.push(0.0);
-        for e in self.tree.locate_with_selection_function(AlongSegment { a, d }) {
+        for e in self
+            .tree
+            .locate_with_selection_function(AlongSegment { a, d })
+        {
             let sa = cross(d, [e.a[0] - a[0], e.a[1] - a[1]]);
             let sb = cross(d, [e.b[0] - a[0], e.b[1] - a[1]]);
             if (sa > 0.0) != (sb > 0.0) {

@@ -11,8 +11,16 @@
 //! where the covered length is linear in y, 0.06 % high on a lone disc (its top and
 //! bottom), and within one row's height along an edge parallel to the rows.
 
+use std::f64::consts::PI;
+
 use super::zigzag::open_ring;
 use crate::control::{Cancelled, Control};
+
+/// Tolerance of the path simplification before measuring, as a fraction of the
+/// half width: the footprint's edge moves by at most 1.5 times this, which changes
+/// the covered area by far less than the 0.1 % the planner cares about, while a
+/// dense path (a flown path has a point every 0.4 cells) shrinks to its corners.
+const SIMPLIFY_FRACTION: f64 = 0.005;
 
 /// Rows per half width: the row height is `half_width / ROWS_PER_HALF_WIDTH`.
 const ROWS_PER_HALF_WIDTH: f64 = 32.0;
@@ -248,25 +256,95 @@ pub(crate) fn overlap(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
     total
 }
 
-/// The segments of a path: runs of finite points, a lone point as a segment of
-/// zero length (it still photographs a disc).
-pub(crate) fn segments(path: &[[f64; 2]]) -> Vec<[[f64; 2]; 2]> {
+/// The segments of a path photographed with half width `r`: runs of finite
+/// points, each simplified within [`SIMPLIFY_FRACTION`] of `r`, a lone point as a
+/// segment of zero length (it still photographs a disc).
+pub(crate) fn segments(path: &[[f64; 2]], r: f64) -> Vec<[[f64; 2]; 2]> {
     let mut out = Vec::new();
+    let mut kept = Vec::new();
     for run in path.split(|p| !(p[0].is_finite() && p[1].is_finite())) {
         match run {
             [] => {}
             [p] => out.push([*p, *p]),
-            _ => out.extend(run.windows(2).map(|w| [w[0], w[1]])),
+            _ => {
+                simplify(run, SIMPLIFY_FRACTION * r, &mut kept);
+                out.extend(kept.windows(2).map(|w| [w[0], w[1]]));
+            }
         }
     }
     out
 }
 
+/// Fills `out` with the points of `run` kept so that every point left out lies
+/// within 1.5·`tol` of the segment that replaces it, in one pass (the sleeve, or
+/// cone-intersection, method of Zhao and Saalfeld): from each kept point, a chord
+/// goes on while its direction stays within `tol` of every point passed and the
+/// path does not turn back by more than `tol` along it.
+fn simplify(run: &[[f64; 2]], tol: f64, out: &mut Vec<[f64; 2]>) {
+    out.clear();
+    let Some(&first) = run.first() else { return };
+    out.push(first);
+    let (mut anchor, mut last) = (first, first);
+    // The directions still allowed, relative to `base` (once a point lies beyond
+    // `tol`), and the farthest distance from the anchor so far.
+    let (mut set, mut base, mut lo, mut hi, mut far) = (false, 0.0_f64, 0.0, 0.0, 0.0_f64);
+    for &p in &run[1..] {
+        let mut d = dist(anchor, p);
+        let within = |d: f64, theta: f64| {
+            !set || d <= tol || {
+                let rel = wrap(theta - base);
+                lo <= rel && rel <= hi
+            }
+        };
+        if d < far - tol || !within(d, angle(anchor, p)) {
+            // `p` leaves the sleeve: the chord ends at the last point in it.
+            out.push(last);
+            anchor = last;
+            (set, far) = (false, 0.0);
+            d = dist(anchor, p);
+        }
+        if d > tol {
+            let (theta, half) = (angle(anchor, p), (tol / d).asin());
+            if set {
+                let rel = wrap(theta - base);
+                lo = f64::max(lo, rel - half);
+                hi = f64::min(hi, rel + half);
+            } else {
+                (set, base, lo, hi) = (true, theta, -half, half);
+            }
+        }
+        far = far.max(d);
+        last = p;
+    }
+    if out.last() != Some(&last) || out.len() == 1 {
+        out.push(last);
+    }
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (b[0] - a[0]).hypot(b[1] - a[1])
+}
+
+fn angle(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (b[1] - a[1]).atan2(b[0] - a[0])
+}
+
+/// An angle difference in (−π, π].
+fn wrap(a: f64) -> f64 {
+    let a = a.rem_euclid(2.0 * PI);
+    if a > PI {
+        a - 2.0 * PI
+    } else {
+        a
+    }
+}
+
 /// The polygon's y range.
 pub(crate) fn y_range(ring: &[[f64; 2]]) -> (f64, f64) {
-    ring.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-        (lo.min(p[1]), hi.max(p[1]))
-    })
+    ring.iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p[1]), hi.max(p[1]))
+        })
 }
 
 /// The covered fraction of the polygon `ring` on `rows` within `range`: the length
@@ -355,7 +433,7 @@ pub fn footprint_coverage(
     if !(half_width_m > 0.0 && half_width_m.is_finite()) {
         return Ok((area, 0.0));
     }
-    let mut path = PathRows::new(segments(path_xy), half_width_m);
+    let mut path = PathRows::new(segments(path_xy, half_width_m), half_width_m);
     let Some((f_lo, f_hi)) = path.y_range() else {
         return Ok((area, 0.0));
     };
@@ -376,4 +454,65 @@ pub fn footprint_coverage(
         area_between(ring, from, to)
     };
     Ok((area, (fraction * slab / area).clamp(0.0, 1.0)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::distance_to_segment;
+    use proptest::prelude::*;
+
+    fn to_segment_distance(p: [f64; 2], kept: &[[f64; 2]]) -> f64 {
+        let lift = |q: [f64; 2]| [q[0], q[1], 0.0];
+        kept.windows(2)
+            .map(|w| distance_to_segment(lift(p), lift(w[0]), lift(w[1])))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+
+        /// Random walks, smooth and jagged, with turns back: every point left out
+        /// is within 1.5 tolerances of the kept polyline, whose ends are the run's.
+        #[test]
+        fn simplified_runs_stay_within_the_tolerance_of_every_point(
+            steps in prop::collection::vec((-PI..PI, 0.0f64..3.0), 2..300),
+            tol in 0.01f64..1.0,
+        ) {
+            let mut p = [0.0, 0.0];
+            let mut heading = 0.0;
+            let run: Vec<[f64; 2]> = std::iter::once(p)
+                .chain(steps.iter().map(|&(turn, len)| {
+                    heading += 0.3 * turn;
+                    p = [p[0] + len * heading.cos(), p[1] + len * heading.sin()];
+                    p
+                }))
+                .collect();
+            let mut kept = Vec::new();
+            simplify(&run, tol, &mut kept);
+            prop_assert!(kept.len() >= 2);
+            prop_assert_eq!(kept[0], run[0]);
+            prop_assert_eq!(*kept.last().unwrap(), *run.last().unwrap());
+            for &q in &run {
+                let d = to_segment_distance(q, &kept);
+                prop_assert!(d <= 1.5 * tol + 1e-9, "{:?} is {} from the kept line", q, d);
+            }
+        }
+    }
+
+    #[test]
+    fn a_straight_dense_run_keeps_its_ends_and_a_turn_back_its_corner() {
+        let run: Vec<[f64; 2]> = (0..=1000).map(|k| [0.4 * k as f64, 0.0]).collect();
+        let mut kept = Vec::new();
+        simplify(&run, 0.1, &mut kept);
+        assert_eq!(kept, vec![[0.0, 0.0], [400.0, 0.0]]);
+        // Out and back along the same line: the far end is kept.
+        let back: Vec<[f64; 2]> = run
+            .iter()
+            .chain(run.iter().rev().skip(1).take(500))
+            .copied()
+            .collect();
+        simplify(&back, 0.1, &mut kept);
+        assert_eq!(kept, vec![[0.0, 0.0], [400.0, 0.0], [200.0, 0.0]]);
+    }
 }

@@ -1,9 +1,7 @@
 //! The footprints of a held path's suffixes, so that a replan, whose path is a new
 //! head followed by a suffix of the old path, measures only its head again.
 
-use super::footprint::{
-    footprint_coverage, proper_area, segments, sweep, y_range, PathRows, Rows,
-};
+use super::footprint::{footprint_coverage, proper_area, segments, sweep, y_range, PathRows, Rows};
 use super::zigzag::open_ring;
 use crate::control::{Cancelled, Control};
 
@@ -75,7 +73,7 @@ impl SuffixFootprints {
             for j in 0..me.chunks {
                 // Each chunk takes the next one's first point, so no step is left out.
                 let chunk = &path_xy[j * Self::CHUNK..((j + 1) * Self::CHUNK + 1).min(len)];
-                let mut path = PathRows::new(segments(chunk), half_width_m);
+                let mut path = PathRows::new(segments(chunk, half_width_m), half_width_m);
                 let Some((f_lo, f_hi)) = path.y_range() else {
                     continue;
                 };
@@ -128,7 +126,8 @@ impl SuffixFootprints {
             return footprint_coverage(&held.ring, path_xy, self.half_width_m, control);
         }
         let head_end = path_xy.len() - shared + (j * Self::CHUNK - tail);
-        let mut head = PathRows::new(segments(&path_xy[..=head_end]), self.half_width_m);
+        let r = self.half_width_m;
+        let mut head = PathRows::new(segments(&path_xy[..=head_end], r), r);
         let start = held.range.start;
         let fraction = sweep(
             &held.ring,

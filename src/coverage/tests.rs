@@ -726,7 +726,9 @@ fn suffix_footprints_give_the_coverage_of_a_new_head_on_an_old_tail() {
         // A detour from outside the area, then the old path from `cut` on.
         let mut path = vec![[-10.0, -10.0], [50.0, 150.0]];
         path.extend_from_slice(&old[cut..]);
-        let (area, f) = held.coverage(&path, old.len() - cut, &Control::new()).unwrap();
+        let (area, f) = held
+            .coverage(&path, old.len() - cut, &Control::new())
+            .unwrap();
         let (whole_area, whole) = footprint_coverage(&poly, &path, 30.0);
         assert_eq!(area, whole_area);
         // Only where the chunks are simplified differs (1 % of the half width).
@@ -742,10 +744,17 @@ fn suffix_footprints_give_the_coverage_of_a_new_head_on_an_old_tail() {
     assert!((f - footprint_coverage(&poly, &old, 30.0).1).abs() < 1e-3);
     // A degenerate half width covers nothing, as footprint_coverage.
     let none = SuffixFootprints::new(&poly, &old, 0.0, &Control::new()).unwrap();
-    assert_eq!(none.coverage(&old, old.len(), &Control::new()).unwrap(), (120_000.0, 0.0));
+    assert_eq!(
+        none.coverage(&old, old.len(), &Control::new()).unwrap(),
+        (120_000.0, 0.0)
+    );
     // A degenerate area: nothing, as footprint_coverage.
-    let flat = SuffixFootprints::new(&[[0.0, 0.0], [1.0, 1.0]], &old, 30.0, &Control::new()).unwrap();
-    assert_eq!(flat.coverage(&old, old.len(), &Control::new()).unwrap(), (0.0, 0.0));
+    let flat =
+        SuffixFootprints::new(&[[0.0, 0.0], [1.0, 1.0]], &old, 30.0, &Control::new()).unwrap();
+    assert_eq!(
+        flat.coverage(&old, old.len(), &Control::new()).unwrap(),
+        (0.0, 0.0)
+    );
 }
 
 proptest! {
@@ -832,6 +841,44 @@ fn timing_report() {
         "outside_length: {:.1} ms ({o:.1} of {tot:.1})",
         t.elapsed().as_secs_f64() * 1e3
     );
+    // The hostile areas of issue 14 at D = 41 m: a 10,000-vertex star (radii 1000
+    // and 300 m alternating) and a 4,002-vertex comb over 2 km.
+    let spiky: Vec<[f64; 2]> = (0..10_000)
+        .map(|k| {
+            let th = 2.0 * PI * k as f64 / 10_000.0;
+            let r = if k % 2 == 0 { 1000.0 } else { 300.0 };
+            [1024.0 + r * th.cos(), 1024.0 + r * th.sin()]
+        })
+        .collect();
+    let mut comb = vec![[24.0, 24.0], [2024.0, 24.0]];
+    for k in (0..1000).rev() {
+        let x = 24.0 + k as f64 * 2.0;
+        comb.extend([
+            [x + 2.0, 2024.0],
+            [x + 1.0, 2024.0],
+            [x + 1.0, 124.0],
+            [x, 124.0],
+        ]);
+    }
+    for (name, poly) in [("10,000-vertex star", &spiky), ("4,002-vertex comb", &comb)] {
+        let z = zigzag(poly, 10.0, 41.0);
+        let line = z.polyline(2.0);
+        let t = Instant::now();
+        let (o, tot) = outside_length(poly, &line);
+        let outside_ms = t.elapsed().as_secs_f64() * 1e3;
+        let t = Instant::now();
+        let (_, f) = footprint_coverage(poly, &z.polyline(f64::INFINITY), 20.5);
+        let footprint_ms = t.elapsed().as_secs_f64() * 1e3;
+        let t = Instant::now();
+        let held = SuffixFootprints::new(poly, &line, 20.5, &Control::new()).unwrap();
+        let held_ms = t.elapsed().as_secs_f64() * 1e3;
+        println!(
+            "{name}: outside_length {outside_ms:.1} ms ({o:.0} of {tot:.0} m), \
+             footprint_coverage {footprint_ms:.1} ms (fraction {f:.6}), \
+             suffix footprints {held_ms:.1} ms ({} × 16 B)",
+            held.vertices()
+        );
+    }
 }
 
 /// geo's boolean clip, what `outside_length` was before: the oracle of the
@@ -910,12 +957,10 @@ fn the_suffix_footprints_of_a_wholly_shared_path_are_its_footprint() {
     let line = zigzag(&poly, 33.0, 40.0).polyline(2.0);
     let held = SuffixFootprints::new(&poly, &line, 20.0, &Control::new()).unwrap();
     let (area, f) = footprint_coverage(&poly, &line, 20.0);
-    let (h_area, h) = held
-        .coverage(&line, line.len(), &Control::new())
-        .unwrap();
+    let (h_area, h) = held.coverage(&line, line.len(), &Control::new()).unwrap();
     assert_eq!(area, h_area);
-    // The same rows, the same spans: equal up to the order of the sums.
-    assert_relative_eq!(f, h, max_relative = 1e-12);
+    // The same rows; the chunks are simplified apart, the whole path at once.
+    assert!((f - h).abs() < 1e-3, "{f} against {h}");
     assert!(f > 0.999, "{f}");
 }
 
@@ -948,4 +993,3 @@ fn a_star_of_ten_thousand_vertices_is_measured_like_a_simple_area() {
     let (_, f) = footprint_coverage(&poly, &z.polyline(f64::INFINITY), 20.5);
     assert!(f > 0.99, "{f}");
 }
-

@@ -10,6 +10,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::control::{Cancelled, Control};
 use crate::geometry::{dist2, dist3, distance_to_segment};
 use crate::terrain::Map;
 
@@ -82,7 +83,41 @@ pub fn simplify_path(
     flight_level_m: f64,
     tolerance_m: f64,
 ) -> Waypoints {
-    simplify(map, path, flight_level_m, tolerance_m, true)
+    // A fresh control is never cancelled; were it, every point would be kept.
+    simplify(
+        map,
+        path,
+        flight_level_m,
+        tolerance_m,
+        true,
+        &Control::new(),
+    )
+    .unwrap_or_else(|Cancelled| every_point(map, path, tolerance_m))
+}
+
+/// [`simplify_path`], polling `control` before each split (a flown path of a
+/// million points takes seconds).
+pub fn simplify_path_in(
+    map: &Map,
+    path: &[[f64; 3]],
+    flight_level_m: f64,
+    tolerance_m: f64,
+    control: &Control,
+) -> Result<Waypoints, Cancelled> {
+    simplify(map, path, flight_level_m, tolerance_m, true, control)
+}
+
+/// Every point of `path` as a waypoint: the simplification that leaves nothing out.
+fn every_point(map: &Map, path: &[[f64; 3]], tolerance_m: f64) -> Waypoints {
+    Waypoints {
+        points: path.to_vec(),
+        path_indices: (0..path.len()).collect(),
+        dense_points: path.len(),
+        tolerance_m: tolerance_m.max(0.0),
+        max_deviation_m: 0.0,
+        blocked_steps: 0,
+        home_ground_m: path.first().map(|p| map.ground(p[0], p[1])),
+    }
 }
 
 /// Waypoints of `path` when its last `shared` points are the last ones of
@@ -134,12 +169,11 @@ pub fn splice(
             max_deviation = max_deviation.max(distance_to_segment(*p, a, b));
         }
     }
-    let mut out = simplify(
+    let mut out = simplify_path(
         map,
         &path[..=to_new(old.path_indices[q])],
         flight_level_m,
         tolerance_m,
-        true,
     );
     out.points.extend_from_slice(&old.points[q + 1..]);
     out.path_indices
@@ -158,20 +192,13 @@ fn simplify(
     flight_level_m: f64,
     tolerance_m: f64,
     guarded: bool,
-) -> Waypoints {
+    control: &Control,
+) -> Result<Waypoints, Cancelled> {
     let tolerance = tolerance_m.max(0.0);
     let n = path.len();
     let home_ground_m = path.first().map(|p| map.ground(p[0], p[1]));
     if n < 2 {
-        return Waypoints {
-            points: path.to_vec(),
-            path_indices: (0..n).collect(),
-            dense_points: n,
-            tolerance_m: tolerance,
-            max_deviation_m: 0.0,
-            blocked_steps: 0,
-            home_ground_m,
-        };
+        return Ok(every_point(map, path, tolerance));
     }
     let level_error = |p: &[f64; 3]| (p[2] - (map.ground(p[0], p[1]) + flight_level_m)).abs();
     let errors: Vec<f64> = path.iter().map(level_error).collect();
@@ -185,6 +212,7 @@ fn simplify(
     // Explicit stack: a pathological path could nest as deep as it is long.
     let mut stack = vec![(0usize, n - 1)];
     while let Some((i, j)) = stack.pop() {
+        control.checkpoint()?;
         if j <= i + 1 {
             blocked_steps +=
                 usize::from(j == i + 1 && first_blocked(map, path[i], path[j]).is_some());
@@ -214,7 +242,7 @@ fn simplify(
         }
     }
     let path_indices: Vec<usize> = (0..n).filter(|&k| keep[k]).collect();
-    Waypoints {
+    Ok(Waypoints {
         points: path_indices.iter().map(|&k| path[k]).collect(),
         path_indices,
         dense_points: n,
@@ -222,7 +250,7 @@ fn simplify(
         max_deviation_m: max_deviation,
         blocked_steps,
         home_ground_m,
-    }
+    })
 }
 
 /// Where the chord from `dense[0]` to its last point first enters a blocked cell or
@@ -325,6 +353,22 @@ mod tests {
 
     fn flat_map() -> Map {
         Map::new(40, 10, 20, 10.0, 0.0, vec![50.0; 400]).unwrap()
+    }
+
+    #[test]
+    fn a_cancelled_control_stops_the_simplification() {
+        let map = flat_map();
+        let line: Vec<[f64; 3]> = (0..=60)
+            .map(|k| [10.0 + 5.0 * k as f64, 50.0, 60.0])
+            .collect();
+        let stop = Control::new();
+        stop.cancel();
+        assert_eq!(
+            simplify_path_in(&map, &line, 10.0, 2.5, &stop),
+            Err(Cancelled)
+        );
+        let w = simplify_path_in(&map, &line, 10.0, 2.5, &Control::new()).unwrap();
+        assert_eq!(w, simplify_path(&map, &line, 10.0, 2.5));
     }
 
     #[test]
@@ -477,7 +521,7 @@ mod tests {
         assert!(path.iter().all(|p| map.is_free_point(*p)));
         let tol = 100.0;
         // Douglas–Peucker alone keeps the two ends and flies through the ridge.
-        let bare = simplify(&map, &path, 10.0, tol, false);
+        let bare = simplify(&map, &path, 10.0, tol, false, &Control::new()).unwrap();
         assert_eq!(bare.points.len(), 2);
         assert!(!(0..=100).all(|k| map.is_free_point(along(&bare.points, k as f64 / 100.0))));
         let w = simplify_path(&map, &path, 10.0, tol);
@@ -513,7 +557,7 @@ mod tests {
                 .fold(0.0, f64::max)
         };
         // On a slope a chord's vertical error exceeds its 3D distance.
-        let bare = simplify(&map, &path, level, tol, false);
+        let bare = simplify(&map, &path, level, tol, false, &Control::new()).unwrap();
         assert!(worst(&bare) > tol, "{}", worst(&bare));
         let w = simplify_path(&map, &path, level, tol);
         assert!(worst(&w) <= tol + 1e-9, "{}", worst(&w));

@@ -184,6 +184,7 @@ pub fn solve_between(
     control.report(Stage::Velocity, 0.0);
     // Work on the corridor's box only: everything outside it is blocked anyway.
     let columns = check_window_size(map, zigzag, s)?;
+    control.checkpoint()?;
     let (wx, wy) = (columns.shape.nx, columns.shape.ny);
     let mask = corridor_mask(
         wx,
@@ -192,6 +193,7 @@ pub fn solve_between(
         &columns.local_polyline(map, zigzag),
         s.corridor_radius_m,
     );
+    control.checkpoint()?;
     let corridor_columns = mask.iter().filter(|m| **m).count();
     let window = columns.with_layers_for(map, &mask, s.flight_level_m);
     let cells = window.shape.len() as u64;
@@ -201,7 +203,8 @@ pub fn solve_between(
             limit: s.max_cells,
         });
     }
-    let w2 = velocity_2d(&mask, wx, wy, c, s.w_max);
+    control.checkpoint()?;
+    let w2 = velocity_2d(&mask, wx, wy, c, s.w_max, &|| control.is_cancelled())?;
     let velocity = elapsed_ms(t);
     control.checkpoint()?;
 

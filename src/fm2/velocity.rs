@@ -1,5 +1,6 @@
 //! The velocity map W of FM² and Algorithm 1's flight-level imposition.
 
+use crate::control::Cancelled;
 use crate::fmm::{EikonalSolver, FastMarching, Order, Problem, Shape, Source};
 use crate::terrain::Map;
 
@@ -11,7 +12,17 @@ use super::Window;
 ///
 /// 2D on purpose (DESIGN §1.4): a 3D distance to the ground would make every cell
 /// high above the terrain faster than the flight level and pull the path upwards.
-pub fn velocity_2d(mask: &[bool], width: usize, height: usize, cell: f64, w_max: f64) -> Vec<f64> {
+///
+/// `cancel` is polled during the FMM (a window of millions of columns takes a
+/// second); once it returns true, `Err(Cancelled)`.
+pub fn velocity_2d(
+    mask: &[bool],
+    width: usize,
+    height: usize,
+    cell: f64,
+    w_max: f64,
+    cancel: &dyn Fn() -> bool,
+) -> Result<Vec<f64>, Cancelled> {
     let shape = Shape::new(width, height, 1);
     let sources: Vec<Source> = mask
         .iter()
@@ -30,9 +41,7 @@ pub fn velocity_2d(mask: &[bool], width: usize, height: usize, cell: f64, w_max:
         speed: &speed,
         sources: &sources,
     };
-    let mut w = FastMarching::with_order(Order::First)
-        .solve(&problem, None, &|| false)
-        .unwrap_or_else(|_| vec![f64::INFINITY; width * height]);
+    let mut w = FastMarching::with_order(Order::First).solve(&problem, None, cancel)?;
     let max = w
         .iter()
         .zip(mask)
@@ -47,7 +56,7 @@ pub fn velocity_2d(mask: &[bool], width: usize, height: usize, cell: f64, w_max:
             (true, false) => w_max,
         };
     }
-    w
+    Ok(w)
 }
 
 /// The 3D speeds over `window`: W extruded over the layers, terrain and obstacle
@@ -93,7 +102,7 @@ mod tests {
         // A corridor 5 cells wide along x, rows 3..=7 of a 20 × 11 grid.
         let (w, h) = (20, 11);
         let mask: Vec<bool> = (0..w * h).map(|n| (3..=7).contains(&(n / w))).collect();
-        let v = velocity_2d(&mask, w, h, 10.0, 0.5);
+        let v = velocity_2d(&mask, w, h, 10.0, 0.5, &|| false).unwrap();
         let at = |i: usize, j: usize| v[i + w * j];
         assert_eq!(at(10, 2), 0.0);
         assert!((at(10, 5) - 0.5).abs() < 1e-12, "centre {}", at(10, 5));

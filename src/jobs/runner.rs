@@ -586,9 +586,14 @@ mod tests {
         let one = {
             let mission = crate::examples::paper().parse(&Limits::default()).unwrap();
             let result = crate::plan::plan(&mission, &Limits::default(), &Control::new()).unwrap();
-            HeldPlan::build(crate::examples::paper(), mission, Arc::new(result), &Control::new())
-                .unwrap()
-                .bytes()
+            HeldPlan::build(
+                crate::examples::paper(),
+                mission,
+                Arc::new(result),
+                &Control::new(),
+            )
+            .unwrap()
+            .bytes()
         };
         assert!(one > 118 * 87 * 24, "{one} bytes");
         // Room for one and a half: the second job's plan pushes the first one's out.

@@ -80,15 +80,20 @@ pub fn plan(
 
     let t = Instant::now();
     let flight_level = adherence(map, p.flight_level_m, &path.points);
-    let waypoints = crate::export::waypoints::simplify_path(
+    let waypoints = crate::export::waypoints::simplify_path_in(
         map,
         &path.points,
         p.flight_level_m,
         p.waypoint_tolerance_m,
-    );
+        control,
+    )?;
     let xy: Vec<[f64; 2]> = path.points.iter().map(|p| [p[0], p[1]]).collect();
-    let (area_m2, covered_fraction) =
-        coverage::footprint_coverage(mission.area.vertices(), &xy, p.band_spacing_m / 2.0, control)?;
+    let (area_m2, covered_fraction) = coverage::footprint_coverage(
+        mission.area.vertices(),
+        &xy,
+        p.band_spacing_m / 2.0,
+        control,
+    )?;
     let path_length_m = crate::geometry::length3(&path.points);
     let metrics = elapsed_ms(t);
     control.report(Stage::Done, 1.0);

@@ -101,7 +101,9 @@ pub(super) fn build(
     };
     let zigzag_outside_m = match held.result() {
         Some(r) => r.coverage.zigzag_outside_m,
-        None => coverage::outside_length(input.mission.area.vertices(), input.along.line(), control)?.0,
+        None => {
+            coverage::outside_length(input.mission.area.vertices(), input.along.line(), control)?.0
+        }
     };
     let metrics = ms(t);
     control.report(Stage::Done, 1.0);

@@ -19,31 +19,32 @@ use crate::api::{grid_request, slow_example, spawn_app_around, spawn_app_with, T
 /// The promise: a run stops within this long after its deadline.
 const AFTER_DEADLINE: Duration = Duration::from_secs(1);
 
-/// A star of `n` vertices about (1024, 1024), its radii alternating between 1000
-/// and 300 m: a simple ring whose bands cross ~n/2 spikes each.
+/// A star of `n` vertices about (1024, 1024), its radii alternating between 950
+/// and 300 m: a simple ring whose bands cross ~n/2 spikes each, 74 m from the
+/// map's edge (more than D/2 plus the corridor).
 fn star(n: usize) -> Vec<[f64; 2]> {
     (0..n)
         .map(|k| {
             let th = 2.0 * PI * k as f64 / n as f64;
-            let r = if k % 2 == 0 { 1000.0 } else { 300.0 };
+            let r = if k % 2 == 0 { 950.0 } else { 300.0 };
             [1024.0 + r * th.cos(), 1024.0 + r * th.sin()]
         })
         .collect()
 }
 
-/// A comb of about `n` vertices over x ∈ [24, 2024]: a spine along y ∈ [24, 124]
-/// and n/4 teeth up to y = 2024, each the right half of its pitch.
+/// A comb of about `n` vertices over x ∈ [74, 1974]: a spine along y ∈ [74, 174]
+/// and n/4 teeth up to y = 1974, each the right half of its pitch.
 fn comb(n: usize) -> Vec<[f64; 2]> {
     let teeth = n / 4;
-    let pitch = 2000.0 / teeth as f64;
-    let mut ring = vec![[24.0, 24.0], [2024.0, 24.0]];
+    let pitch = 1900.0 / teeth as f64;
+    let mut ring = vec![[74.0, 74.0], [1974.0, 74.0]];
     for k in (0..teeth).rev() {
-        let x = 24.0 + k as f64 * pitch;
+        let x = 74.0 + k as f64 * pitch;
         ring.extend([
-            [x + pitch, 2024.0],
-            [x + pitch / 2.0, 2024.0],
-            [x + pitch / 2.0, 124.0],
-            [x, 124.0],
+            [x + pitch, 1974.0],
+            [x + pitch / 2.0, 1974.0],
+            [x + pitch / 2.0, 174.0],
+            [x, 174.0],
         ]);
     }
     ring
@@ -62,11 +63,12 @@ fn on_big_map(polygon: Vec<[f64; 2]>) -> Value {
 
 /// A whole flat 1400 × 1400 × 3 map of 10 m cells, flown at 10 m, D = 41 m.
 fn whole_flat_map() -> Value {
-    let edge = 14_000.0 - 5.0;
+    // 60 m from the edge: more than D/2 plus the corridor.
+    let edge = 14_000.0 - 60.0;
     json!({
         "map": {"width": 1400, "height": 1400, "layers": 3, "cell_size_m": 10.0,
                 "elevation_m": vec![0.0; 1400 * 1400]},
-        "area": {"polygon": [[5.0, 5.0], [edge, 5.0], [edge, edge], [5.0, edge]]},
+        "area": {"polygon": [[60.0, 60.0], [edge, 60.0], [edge, edge], [60.0, edge]]},
         "params": {"band_spacing_m": 41.0}
     })
 }
@@ -80,7 +82,7 @@ fn hostile() -> Vec<(&'static str, Value)> {
     ]
 }
 
-async fn app_with_limit(workers: usize, limit: Duration) -> TestApp {
+async fn app_with_limit(workers: u16, limit: Duration) -> TestApp {
     spawn_app_with(Config {
         workers: Some(workers),
         job_time_limit: limit,
@@ -101,28 +103,47 @@ async fn answered_or_timed_out(r: reqwest::Response, what: &str) {
     );
 }
 
+/// How long sending and checking `body` takes: the same request with a negative
+/// spacing, refused once the map is built and every field checked. The bodies
+/// hold millions of heights, and on a shared machine reading them is a good part
+/// of a second, before the run and its time limit start.
+async fn checked_in(app: &TestApp, body: &Value) -> Duration {
+    let mut bad = body.clone();
+    bad["params"]["band_spacing_m"] = json!(-1.0);
+    let t = Instant::now();
+    let r = app.post_json("/v1/zigzag", &bad).await;
+    assert_eq!(r.status(), StatusCode::UNPROCESSABLE_ENTITY);
+    t.elapsed()
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn hostile_areas_are_answered_within_the_time_limit_plus_a_second_on_every_route() {
     let limit = Duration::from_millis(1500);
     let app = app_with_limit(2, limit).await;
     for (name, body) in hostile() {
+        let bound = checked_in(&app, &body).await + limit + AFTER_DEADLINE;
         for path in ["/v1/zigzag", "/v1/plan"] {
             let t = Instant::now();
             let r = app.post_json(path, &body).await;
             let took = t.elapsed();
+            println!(
+                "{name} on {path}: {took:?} (bound {bound:?}), {}",
+                r.status()
+            );
             answered_or_timed_out(r, &format!("{name} on {path}")).await;
-            assert!(took < limit + AFTER_DEADLINE, "{name} on {path}: {took:?}");
+            assert!(took < bound, "{name} on {path}: {took:?}");
         }
         let t = Instant::now();
         let id = app.submit(&body).await;
         let (done, _) = app.wait(&id).await;
         let took = t.elapsed();
+        println!("{name} as a job: {took:?}, {}", done["status"]);
         assert!(
             done["status"] == "succeeded"
                 || done["error"]["type"] == "urn:fm2cover:problem:time-limit",
             "{name} as a job: {done}"
         );
-        assert!(took < limit + AFTER_DEADLINE, "{name} as a job: {took:?}");
+        assert!(took < bound, "{name} as a job: {took:?}: {done}");
     }
     app.stop().await.unwrap();
 }
@@ -188,7 +209,10 @@ async fn a_dropped_connection_frees_the_worker_of_its_plan_within_a_second() {
     let dropped = Instant::now();
     readiness(&app, |v| v["running"] == 0).await;
     let took = dropped.elapsed();
-    assert!(took < AFTER_DEADLINE, "worker freed {took:?} after the drop");
+    assert!(
+        took < AFTER_DEADLINE,
+        "worker freed {took:?} after the drop"
+    );
     let r = app.post_json("/v1/plan", &grid_request()).await;
     assert_eq!(r.status(), StatusCode::OK);
     app.stop().await.unwrap();
@@ -232,17 +256,31 @@ async fn readyz_is_503_workers_stuck_while_every_worker_is_past_its_deadline() {
     // Running but within its limit plus a second: still ready.
     let (v, status) = readiness(&app, |v| v["running"] == 1).await;
     if t.elapsed() < limit + AFTER_DEADLINE {
-        assert_eq!((status, &v["status"], &v["stuck"]), (StatusCode::OK, &json!("ready"), &json!(0)));
+        assert_eq!(
+            (status, &v["status"], &v["stuck"]),
+            (StatusCode::OK, &json!("ready"), &json!(0))
+        );
     }
     let (v, status) = readiness(&app, |v| v["status"] != "ready").await;
     let since = t.elapsed();
     assert_eq!(status, StatusCode::SERVICE_UNAVAILABLE, "{v}");
-    assert_eq!((&v["status"], &v["stuck"]), (&json!("workers_stuck"), &json!(1)), "{v}");
+    assert_eq!(
+        (&v["status"], &v["stuck"]),
+        (&json!("workers_stuck"), &json!(1)),
+        "{v}"
+    );
     assert!(since >= limit + AFTER_DEADLINE, "stuck after {since:?}");
     // Once the plan ends, the worker is free and the service ready again.
     let (done, _) = app.wait(&id).await;
-    assert_eq!(done["error"]["type"], "urn:fm2cover:problem:time-limit", "{done}");
+    assert_eq!(
+        done["error"]["type"], "urn:fm2cover:problem:time-limit",
+        "{done}"
+    );
     let (v, status) = readiness(&app, |v| v["running"] == 0).await;
-    assert_eq!((status, &v["status"]), (StatusCode::OK, &json!("ready")), "{v}");
+    assert_eq!(
+        (status, &v["status"]),
+        (StatusCode::OK, &json!("ready")),
+        "{v}"
+    );
     app.stop().await.unwrap();
 }

@@ -250,7 +250,14 @@ fn held() -> &'static HeldPlan {
     HELD.get_or_init(|| {
         let ex = fm2cover::examples::paper();
         let problem = ex.parse(&Limits::default()).unwrap();
-        HeldPlan::new(ex, problem, std::sync::Arc::new(planned().clone()))
+        let control = fm2cover::control::Control::new();
+        HeldPlan::build(
+            ex,
+            problem,
+            std::sync::Arc::new(planned().clone()),
+            &control,
+        )
+        .unwrap()
     })
 }
 
