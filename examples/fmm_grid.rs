@@ -176,7 +176,15 @@ fn main() {
                 &r.zigzag,
                 p.corridor_radius_m,
             );
-            let w2 = fm2::velocity_2d(&mask, map.width(), map.height(), map.cell_size(), p.w_max);
+            let w2 = fm2::velocity_2d(
+                &mask,
+                map.width(),
+                map.height(),
+                map.cell_size(),
+                p.w_max,
+                &|| false,
+            )
+            .expect("the hook never cancels");
             let speed =
                 fm2::flight_level_speeds(map, &whole, &w2, p.flight_level_m, p.p1, p.p2, 1e-3);
             let goal = r.path.last().copied().unwrap();
@@ -196,7 +204,10 @@ fn main() {
             let (w, h, c) = (map.width(), map.height(), map.cell_size());
             let mask = fm2::corridor_mask(w, h, c, &r.zigzag, mission.params.corridor_radius_m);
             let mut w2 = Vec::new();
-            let ms = median_ms(usize_at(3), || w2 = fm2::velocity_2d(&mask, w, h, c, 1.0));
+            let ms = median_ms(usize_at(3), || {
+                w2 = fm2::velocity_2d(&mask, w, h, c, 1.0, &|| false)
+                    .expect("the hook never cancels")
+            });
             std::fs::write(
                 out.join("mask.bin"),
                 mask.iter().map(|m| *m as u8).collect::<Vec<u8>>(),

@@ -20,7 +20,7 @@ use crate::control::{Cancelled, Control};
 /// half width: the footprint's edge moves by at most 1.5 times this, which changes
 /// the covered area by far less than the 0.1 % the planner cares about, while a
 /// dense path (a flown path has a point every 0.4 cells) shrinks to its corners.
-const SIMPLIFY_FRACTION: f64 = 0.005;
+const SIMPLIFY_FRACTION: f64 = 0.002;
 
 /// Rows per half width: the row height is `half_width / ROWS_PER_HALF_WIDTH`.
 const ROWS_PER_HALF_WIDTH: f64 = 32.0;
@@ -55,12 +55,19 @@ pub(crate) struct Rows {
 
 impl Rows {
     /// The rows of a footprint of `half_width` over an area from `y_lo` to `y_hi`,
-    /// measured only between `from` and `to` (where both the area and the path
-    /// are): rows of half_width / 32 from `y_lo`, or taller ones from `from` if
-    /// that would be more than [`MAX_ROWS`] between `from` and `to`.
-    pub(crate) fn new(y_lo: f64, half_width: f64, from: f64, to: f64) -> Self {
+    /// to be measured between `from` and `to` (where both the area and the path
+    /// are): rows of at most half_width / 32 tiling [y_lo, y_hi]; if that is more
+    /// than [`MAX_ROWS`], rows of half_width / 32 from `y_lo` when there are few
+    /// enough between `from` and `to`, else [`MAX_ROWS`] rows tiling [from, to].
+    pub(crate) fn new(y_lo: f64, y_hi: f64, half_width: f64, from: f64, to: f64) -> Self {
         let h = half_width / ROWS_PER_HALF_WIDTH;
-        if (to - from) / h <= MAX_ROWS {
+        let all = ((y_hi - y_lo) / h).ceil().max(1.0);
+        if all <= MAX_ROWS {
+            Self {
+                y0: y_lo,
+                h: (y_hi - y_lo) / all,
+            }
+        } else if (to - from) / h <= MAX_ROWS {
             Self { y0: y_lo, h }
         } else {
             Self {
@@ -70,12 +77,20 @@ impl Rows {
         }
     }
 
-    /// The rows whose lines lie in [from, to].
+    /// The rows whose cells [y0 + i·h, y0 + (i + 1)·h] meet [from, to].
     pub(crate) fn range(&self, from: f64, to: f64) -> std::ops::Range<usize> {
-        let first = ((from - self.y0) / self.h - 0.5).ceil().max(0.0);
-        let last = ((to - self.y0) / self.h - 0.5).floor() + 1.0;
+        let first = ((from - self.y0) / self.h).floor().max(0.0);
+        let last = ((to - self.y0) / self.h).ceil();
         // `as` saturates; the row count is bounded by construction.
         first as usize..(last.max(first)) as usize
+    }
+
+    /// The y of the cells' bounds: (lower bound of row `first`, upper of `last − 1`).
+    pub(crate) fn span(&self, rows: &std::ops::Range<usize>) -> (f64, f64) {
+        (
+            self.y0 + rows.start as f64 * self.h,
+            self.y0 + rows.end as f64 * self.h,
+        )
     }
 
     pub(crate) fn y(&self, i: usize) -> f64 {
@@ -442,16 +457,18 @@ pub fn footprint_coverage(
     if !(from < to) {
         return Ok((area, 0.0));
     }
-    let rows = Rows::new(p_lo, half_width_m, from, to);
-    let fraction = sweep(ring, rows, rows.range(from, to), control, |_, y, out| {
+    let rows = Rows::new(p_lo, p_hi, half_width_m, from, to);
+    let range = rows.range(from, to);
+    let (lo, hi) = rows.span(&range);
+    let fraction = sweep(ring, rows, range, control, |_, y, out| {
         path.push_intervals(y, out)
     })?;
-    // The rows measure the fraction of the slab [from, to] covered; the slab's
-    // own area is exact.
-    let slab = if from <= p_lo && to >= p_hi {
+    // The rows measure the covered fraction of the slab their cells span; the
+    // slab's own area is exact.
+    let slab = if lo <= p_lo && hi >= p_hi {
         area
     } else {
-        area_between(ring, from, to)
+        area_between(ring, lo, hi)
     };
     Ok((area, (fraction * slab / area).clamp(0.0, 1.0)))
 }

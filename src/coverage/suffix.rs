@@ -64,7 +64,7 @@ impl SuffixFootprints {
             return Ok(me);
         };
         let (p_lo, p_hi) = y_range(ring);
-        let rows = Rows::new(p_lo, half_width_m, p_lo, p_hi);
+        let rows = Rows::new(p_lo, p_hi, half_width_m, p_lo, p_hi);
         let range = rows.range(p_lo, p_hi);
         if half_width_m > 0.0 && half_width_m.is_finite() {
             me.chunks = len.div_ceil(Self::CHUNK);

@@ -731,7 +731,7 @@ fn suffix_footprints_give_the_coverage_of_a_new_head_on_an_old_tail() {
             .unwrap();
         let (whole_area, whole) = footprint_coverage(&poly, &path, 30.0);
         assert_eq!(area, whole_area);
-        // Only where the chunks are simplified differs (1 % of the half width).
+        // Only where the chunks are simplified differs (0.2 % of the half width).
         assert!((f - whole).abs() < 1e-3, "cut {cut}: {f} against {whole}");
     }
     // Nothing shared, or the whole held path: the same as the whole footprint.

@@ -280,7 +280,7 @@ fn a_held_job_replans_to_the_same_path_without_parsing_the_map_again() {
         assert_eq!(with_job.changes, expected, "at {at}");
 
         // Coverage from the held suffix footprints against the whole footprint of the
-        // new path: the two differ only by where each simplifies (1 % of D/2).
+        // new path: the two differ only by where each simplifies (0.2 % of D/2).
         let (cj, cr) = (
             with_job.plan.coverage.covered_fraction,
             with_result.plan.coverage.covered_fraction,
