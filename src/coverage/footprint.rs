@@ -454,7 +454,7 @@ pub fn footprint_coverage(
     };
     let (p_lo, p_hi) = y_range(ring);
     let (from, to) = (p_lo.max(f_lo), p_hi.min(f_hi));
-    if !(from < to) {
+    if from.partial_cmp(&to) != Some(std::cmp::Ordering::Less) {
         return Ok((area, 0.0));
     }
     let rows = Rows::new(p_lo, p_hi, half_width_m, from, to);
