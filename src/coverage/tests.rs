@@ -12,6 +12,16 @@ use super::*;
 use crate::control::Control;
 use crate::geometry::{dist2, length2};
 
+/// [`super::footprint_coverage`] never cancelled.
+fn footprint_coverage(polygon: &[[f64; 2]], path: &[[f64; 2]], half_width: f64) -> (f64, f64) {
+    super::footprint_coverage(polygon, path, half_width, &Control::new()).unwrap()
+}
+
+/// [`super::outside_length`] never cancelled.
+fn outside_length(polygon: &[[f64; 2]], path: &[[f64; 2]]) -> (f64, f64) {
+    super::outside_length(polygon, path, &Control::new()).unwrap()
+}
+
 fn rect(w: f64, h: f64) -> Vec<[f64; 2]> {
     vec![[0.0, 0.0], [w, 0.0], [w, h], [0.0, h]]
 }
@@ -716,27 +726,35 @@ fn suffix_footprints_give_the_coverage_of_a_new_head_on_an_old_tail() {
         // A detour from outside the area, then the old path from `cut` on.
         let mut path = vec![[-10.0, -10.0], [50.0, 150.0]];
         path.extend_from_slice(&old[cut..]);
-        let (area, f) = held.coverage(&path, old.len() - cut);
+        let (area, f) = held
+            .coverage(&path, old.len() - cut, &Control::new())
+            .unwrap();
         let (whole_area, whole) = footprint_coverage(&poly, &path, 30.0);
         assert_eq!(area, whole_area);
-        // Only where the chunks are simplified differs (1 % of the half width).
+        // Only where the chunks are simplified differs (0.2 % of the half width).
         assert!((f - whole).abs() < 1e-3, "cut {cut}: {f} against {whole}");
     }
     // Nothing shared, or the whole held path: the same as the whole footprint.
     let path = vec![[0.0, 0.0], [400.0, 300.0]];
     assert_eq!(
-        held.coverage(&path, 0),
+        held.coverage(&path, 0, &Control::new()).unwrap(),
         footprint_coverage(&poly, &path, 30.0)
     );
-    let (_, f) = held.coverage(&old, old.len());
+    let (_, f) = held.coverage(&old, old.len(), &Control::new()).unwrap();
     assert!((f - footprint_coverage(&poly, &old, 30.0).1).abs() < 1e-3);
     // A degenerate half width covers nothing, as footprint_coverage.
     let none = SuffixFootprints::new(&poly, &old, 0.0, &Control::new()).unwrap();
-    assert_eq!(none.coverage(&old, old.len()), (120_000.0, 0.0));
+    assert_eq!(
+        none.coverage(&old, old.len(), &Control::new()).unwrap(),
+        (120_000.0, 0.0)
+    );
     // A degenerate area: nothing, as footprint_coverage.
     let flat =
         SuffixFootprints::new(&[[0.0, 0.0], [1.0, 1.0]], &old, 30.0, &Control::new()).unwrap();
-    assert_eq!(flat.coverage(&old, old.len()), (0.0, 0.0));
+    assert_eq!(
+        flat.coverage(&old, old.len(), &Control::new()).unwrap(),
+        (0.0, 0.0)
+    );
 }
 
 /// A dense zigzag over a `w` × 300 m rectangle, a point every 2 m.
@@ -777,6 +795,17 @@ fn suffix_footprints_hold_vertices_linear_in_the_path() {
         ratio < points * 1.25,
         "{a} → {b} vertices for {points}× the points"
     );
+    // The estimate made before building bounds what is built, and not loosely.
+    for (poly, path) in [(&small_poly, &small), (&big_poly, &big)] {
+        let held = SuffixFootprints::new(poly, path, 15.0, &c)
+            .unwrap()
+            .vertices();
+        let estimate = SuffixFootprints::estimate(poly, path, 15.0);
+        assert!(
+            (held..=3 * held).contains(&estimate),
+            "estimate {estimate} for {held}"
+        );
+    }
     // A cancelled control stops the build at its first chunk.
     let cancelled = Control::new();
     cancelled.cancel();
@@ -867,4 +896,155 @@ fn timing_report() {
         "outside_length: {:.1} ms ({o:.1} of {tot:.1})",
         t.elapsed().as_secs_f64() * 1e3
     );
+    // The hostile areas of issue 14 at D = 41 m: a 10,000-vertex star (radii 1000
+    // and 300 m alternating) and a 4,002-vertex comb over 2 km.
+    let spiky: Vec<[f64; 2]> = (0..10_000)
+        .map(|k| {
+            let th = 2.0 * PI * k as f64 / 10_000.0;
+            let r = if k % 2 == 0 { 1000.0 } else { 300.0 };
+            [1024.0 + r * th.cos(), 1024.0 + r * th.sin()]
+        })
+        .collect();
+    let mut comb = vec![[24.0, 24.0], [2024.0, 24.0]];
+    for k in (0..1000).rev() {
+        let x = 24.0 + k as f64 * 2.0;
+        comb.extend([
+            [x + 2.0, 2024.0],
+            [x + 1.0, 2024.0],
+            [x + 1.0, 124.0],
+            [x, 124.0],
+        ]);
+    }
+    for (name, poly) in [("10,000-vertex star", &spiky), ("4,002-vertex comb", &comb)] {
+        let z = zigzag(poly, 10.0, 41.0);
+        let line = z.polyline(2.0);
+        let t = Instant::now();
+        let (o, tot) = outside_length(poly, &line);
+        let outside_ms = t.elapsed().as_secs_f64() * 1e3;
+        let t = Instant::now();
+        let (_, f) = footprint_coverage(poly, &z.polyline(f64::INFINITY), 20.5);
+        let footprint_ms = t.elapsed().as_secs_f64() * 1e3;
+        let t = Instant::now();
+        let held = SuffixFootprints::new(poly, &line, 20.5, &Control::new()).unwrap();
+        let held_ms = t.elapsed().as_secs_f64() * 1e3;
+        println!(
+            "{name}: outside_length {outside_ms:.1} ms ({o:.0} of {tot:.0} m), \
+             footprint_coverage {footprint_ms:.1} ms (fraction {f:.6}), \
+             suffix footprints {held_ms:.1} ms ({} × 16 B)",
+            held.vertices()
+        );
+    }
+}
+
+/// geo's boolean clip, what `outside_length` was before: the oracle of the
+/// crossing count.
+fn geo_outside_length(polygon: &[[f64; 2]], path: &[[f64; 2]]) -> f64 {
+    use geo::{BooleanOps, Euclidean, Length, LineString, MultiLineString, Polygon};
+    let ring = LineString::new(polygon.iter().map(|p| Coord { x: p[0], y: p[1] }).collect());
+    let line = LineString::new(path.iter().map(|p| Coord { x: p[0], y: p[1] }).collect());
+    Polygon::new(ring, vec![])
+        .clip(&MultiLineString::new(vec![line]), true)
+        .iter()
+        .map(|l| Euclidean.length(l))
+        .sum()
+}
+
+/// geo's buffer and union, what `footprint_coverage` was before (without its
+/// simplification): the oracle of the scanline rows.
+fn geo_footprint_fraction(polygon: &[[f64; 2]], path: &[[f64; 2]], r: f64) -> f64 {
+    use geo::{Area, BooleanOps, Buffer, LineString, MultiLineString, Polygon};
+    let ring = LineString::new(polygon.iter().map(|p| Coord { x: p[0], y: p[1] }).collect());
+    let area = Polygon::new(ring, vec![]);
+    let line = LineString::new(path.iter().map(|p| Coord { x: p[0], y: p[1] }).collect());
+    let footprint = MultiLineString::new(vec![line]).buffer(r);
+    area.intersection(&footprint).unsigned_area() / area.unsigned_area()
+}
+
+fn path_strategy() -> impl Strategy<Value = Vec<[f64; 2]>> {
+    prop::collection::vec((-1400.0f64..1400.0, -1400.0f64..1400.0), 2..12)
+        .prop_map(|pts| pts.into_iter().map(|(x, y)| [x, y]).collect())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(128))]
+
+    #[test]
+    fn outside_length_matches_geo_clipping_on_random_stars_and_paths(
+        poly in star_strategy(), path in path_strategy(),
+    ) {
+        // The stars are centred within ±1000 m with radii up to 300 m; the paths
+        // wander over ±1400 m, in and out of them.
+        let (ours, total) = outside_length(&poly, &path);
+        let geo = geo_outside_length(&poly, &path);
+        prop_assert!((ours - geo).abs() <= 1e-6 * total, "{} vs geo {}", ours, geo);
+    }
+
+    #[test]
+    fn zigzag_outside_length_matches_geo_clipping(
+        poly in star_strategy(), alpha in 0.0f64..360.0, d_frac in 0.05f64..0.5,
+    ) {
+        let line = zigzag(&poly, alpha, d_frac * size(&poly)).polyline(2.0);
+        let (ours, total) = outside_length(&poly, &line);
+        let geo = geo_outside_length(&poly, &line);
+        prop_assert!((ours - geo).abs() <= 1e-6 * total, "{} vs geo {}", ours, geo);
+    }
+}
+
+proptest! {
+    // geo's buffer is slow: fewer cases.
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    /// The rows' true circles are a little larger than geo's polygonal ones, and
+    /// the rows are within 0.06 % on a lone disc: 0.5 % of the area between the two.
+    #[test]
+    fn footprint_rows_match_geo_buffering_on_random_stars_and_paths(
+        poly in star_strategy(), path in path_strategy(), r in 10.0f64..120.0,
+    ) {
+        let (_, ours) = footprint_coverage(&poly, &path, r);
+        let geo = geo_footprint_fraction(&poly, &path, r);
+        prop_assert!((ours - geo).abs() <= 5e-3, "{} vs geo {}", ours, geo);
+    }
+}
+
+#[test]
+fn the_suffix_footprints_of_a_wholly_shared_path_are_its_footprint() {
+    let poly = star(300, 500.0, 0.5);
+    let line = zigzag(&poly, 33.0, 40.0).polyline(2.0);
+    let held = SuffixFootprints::new(&poly, &line, 20.0, &Control::new()).unwrap();
+    let (area, f) = footprint_coverage(&poly, &line, 20.0);
+    let (h_area, h) = held.coverage(&line, line.len(), &Control::new()).unwrap();
+    assert_eq!(area, h_area);
+    // The same rows; the chunks are simplified apart, the whole path at once.
+    assert!((f - h).abs() < 1e-3, "{f} against {h}");
+    assert!(f > 0.999, "{f}");
+}
+
+#[test]
+fn a_cancelled_control_stops_every_metric() {
+    let poly = star(10_000, 1000.0, 0.7);
+    let line = zigzag(&poly, 10.0, 41.0).polyline(2.0);
+    let stop = Control::new();
+    stop.cancel();
+    assert!(super::outside_length(&poly, &line, &stop).is_err());
+    assert!(super::footprint_coverage(&poly, &line, 20.5, &stop).is_err());
+    assert!(SuffixFootprints::new(&poly, &line, 20.5, &stop).is_err());
+    let held = SuffixFootprints::new(&poly, &line, 20.5, &Control::new()).unwrap();
+    assert!(held.coverage(&line, line.len() / 2, &stop).is_err());
+}
+
+#[test]
+fn a_star_of_ten_thousand_vertices_is_measured_like_a_simple_area() {
+    // Band lines cross ~hundreds of spikes each; the metrics still agree with what
+    // the bands say: every band is inside between its notch crossings.
+    let poly = star(10_000, 1000.0, 0.7);
+    let z = zigzag(&poly, 10.0, 41.0);
+    let line = z.polyline(2.0);
+    let (outside, total) = outside_length(&poly, &line);
+    assert_relative_eq!(total, length2(&line), max_relative = 1e-12);
+    // Outside: the notch crossings and at least the arcs.
+    let arcs = total - z.band_length_m;
+    assert!(outside >= notch_length(&poly, &z) + 0.5 * arcs, "{outside}");
+    assert!(outside <= total, "{outside} of {total}");
+    let (_, f) = footprint_coverage(&poly, &z.polyline(f64::INFINITY), 20.5);
+    assert!(f > 0.99, "{f}");
 }

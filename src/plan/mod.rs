@@ -44,18 +44,19 @@ fn simplify_on_planning_grid(
     path: &fm2::Fm2Path,
     map: &crate::terrain::Map,
     p: &Params,
-) -> crate::export::waypoints::Waypoints {
-    use crate::export::waypoints::simplify_path;
+    control: &Control,
+) -> Result<crate::export::waypoints::Waypoints, crate::control::Cancelled> {
+    use crate::export::waypoints::simplify_path_in;
     let (level, tolerance) = (p.flight_level_m, p.waypoint_tolerance_m);
     let Some(grid) = &path.planning else {
-        return simplify_path(map, &path.points, level, tolerance);
+        return simplify_path_in(map, &path.points, level, tolerance, control);
     };
     let local: Vec<[f64; 3]> = path.points.iter().map(|q| grid.to_local(*q)).collect();
-    let mut w = simplify_path(&grid.map, &local, level, tolerance);
+    let mut w = simplify_path_in(&grid.map, &local, level, tolerance, control)?;
     for q in &mut w.points {
         *q = grid.to_map(*q);
     }
-    w
+    Ok(w)
 }
 
 /// Check `request` into its mission, reported as [`Stage::Validate`]; with the time
@@ -103,10 +104,14 @@ pub fn plan(
 
     let t = Instant::now();
     let flight_level = adherence(map, p.flight_level_m, &path.points);
-    let waypoints = simplify_on_planning_grid(&path, map, p);
+    let waypoints = simplify_on_planning_grid(&path, map, p, control)?;
     let xy: Vec<[f64; 2]> = path.points.iter().map(|p| [p[0], p[1]]).collect();
-    let (area_m2, covered_fraction) =
-        coverage::footprint_coverage(mission.area.vertices(), &xy, p.band_spacing_m / 2.0);
+    let (area_m2, covered_fraction) = coverage::footprint_coverage(
+        mission.area.vertices(),
+        &xy,
+        p.band_spacing_m / 2.0,
+        control,
+    )?;
     let path_length_m = crate::geometry::length3(&path.points);
     let metrics = elapsed_ms(t);
     control.report(Stage::Done, 1.0);
@@ -177,8 +182,12 @@ pub fn plan_zigzag(mission: &Mission, control: &Control) -> Result<ZigzagResult,
     // exact and the buffer cheap.
     let coarse = coverage::zigzag(mission.area.vertices(), zz.alpha_deg, zz.band_spacing_m)
         .polyline(f64::INFINITY);
-    let (area_m2, covered_fraction) =
-        coverage::footprint_coverage(mission.area.vertices(), &coarse, zz.band_spacing_m / 2.0);
+    let (area_m2, covered_fraction) = coverage::footprint_coverage(
+        mission.area.vertices(),
+        &coarse,
+        zz.band_spacing_m / 2.0,
+        control,
+    )?;
     zz.coverage.area_m2 = area_m2;
     zz.coverage.covered_fraction = covered_fraction;
     zz.timings_ms.metrics += elapsed_ms(t);
@@ -199,7 +208,8 @@ pub fn best_zigzag(mission: &Mission, control: &Control) -> Result<ZigzagResult,
     let alpha = found.alpha_deg;
     let zz: Zigzag = coverage::zigzag(polygon, alpha, d);
     let line = zz.polyline(ARC_STEP_M);
-    let (outside, _) = coverage::outside_length(polygon, &line);
+    control.checkpoint()?;
+    let (outside, _) = coverage::outside_length(polygon, &line, control)?;
     Ok(ZigzagResult {
         alpha_deg: alpha,
         cost_m: zz.cost_m,

@@ -30,11 +30,6 @@ pub struct HeldPlan {
     build_ms: f64,
 }
 
-/// Footprint vertices held per point of the path, at most: a chunk's buffer has its
-/// two sides and the round caps; the simplification before buffering leaves fewer
-/// points than the path has. Measured on the example: 0.6 a point (see the test).
-const FOOTPRINT_VERTICES_PER_POINT: usize = 4;
-
 /// A held plan before its footprints: the cheap part (the zigzag, where the path runs
 /// along it), enough to [`estimate`](Self::estimate) what the whole will hold.
 #[derive(Debug)]
@@ -50,12 +45,16 @@ pub struct UnbuiltHeldPlan {
 
 impl UnbuiltHeldPlan {
     /// The most [`HeldPlan::bytes`] the built plan can hold: what is built so far,
-    /// and the footprints at most [`FOOTPRINT_VERTICES_PER_POINT`] a path point.
+    /// and the footprints' bound ([`coverage::SuffixFootprints::estimate`]).
     pub fn estimate(&self) -> usize {
+        let xy: Vec<[f64; 2]> = self.result.path.iter().map(|q| [q[0], q[1]]).collect();
+        let half_width = self.mission.params.band_spacing_m / 2.0;
+        let footprints =
+            coverage::SuffixFootprints::estimate(self.mission.area.vertices(), &xy, half_width);
         fixed_bytes(&self.request, &self.mission)
             + 16 * self.line.len()
             + 8 * self.params.len()
-            + 16 * FOOTPRINT_VERTICES_PER_POINT * self.result.path.len()
+            + 16 * footprints
     }
 
     /// Build the footprints (the long part), with a checkpoint of `control` at

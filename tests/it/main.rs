@@ -3,6 +3,7 @@
 mod access;
 mod api;
 mod budget;
+mod cancel;
 mod cli;
 mod corpus;
 mod de_sweep;

@@ -250,11 +250,12 @@ fn held() -> &'static HeldPlan {
     HELD.get_or_init(|| {
         let ex = fm2cover::examples::paper();
         let problem = ex.parse(&Limits::default()).unwrap();
+        let control = fm2cover::control::Control::new();
         HeldPlan::new(
             ex,
             problem,
             std::sync::Arc::new(planned().clone()),
-            &fm2cover::control::Control::new(),
+            &control,
         )
         .unwrap()
     })
@@ -279,7 +280,7 @@ fn a_held_job_replans_to_the_same_path_without_parsing_the_map_again() {
         assert_eq!(with_job.changes, expected, "at {at}");
 
         // Coverage from the held suffix footprints against the whole footprint of the
-        // new path: the two differ only by where each simplifies (1 % of D/2).
+        // new path: the two differ only by where each simplifies (0.2 % of D/2).
         let (cj, cr) = (
             with_job.plan.coverage.covered_fraction,
             with_result.plan.coverage.covered_fraction,
