@@ -207,7 +207,7 @@ async function main() {
     await page.screenshot({ path: join(out, 'viewer.png'), fullPage: true });
     console.log(`screenshot: ${join(out, 'viewer.png')}`);
 
-    // An invalid value: the job fails and the page says why, in words.
+    // An invalid value: the job is refused (422 at submit) and the page says why, in words.
     await page.fill('#f-band', '-5');
     await page.click('#plan');
     await page.waitForFunction(() => document.body.dataset.state === 'error');
@@ -215,7 +215,14 @@ async function main() {
     check(error.includes('Band spacing') && !error.includes('/params/'), 'an invalid band spacing is explained in plain words', error.trim());
     check(await page.getAttribute('#f-band', 'aria-invalid') === 'true', 'the band spacing field is marked');
     await page.screenshot({ path: join(out, 'viewer-error.png'), fullPage: true });
-    check(problems.length === 0, 'a failed job leaves the console clean', problems.join('; '));
+    // The refusal itself is the one error allowed: the 422 of POST /v1/jobs, and
+    // chromium's console line for that response.
+    const refusal = (p) => (p.startsWith('HTTP 422: ') && p.endsWith('/v1/jobs'))
+      || (p.startsWith('console error: Failed to load resource') && p.includes('422'));
+    const unexpected = problems.filter((p) => !refusal(p));
+    check(problems.some(refusal) && unexpected.length === 0,
+      'a refused job leaves only its 422 in the console', problems.join('; '));
+    problems.length = 0;
 
     // Draw a new area with the mouse and plan it: the service plans what was drawn.
     await page.fill('#f-band', '80');
