@@ -145,11 +145,10 @@ async fn a_job_that_panics_fails_alone_and_the_others_finish() {
         let (v, _) = app.wait(&id).await;
         assert_eq!(v["status"], "succeeded", "{v}");
     }
-    let ready = until_ready(&app, |_| true).await;
-    assert_eq!(
-        (ready["running"].as_u64(), ready["queue_depth"].as_u64()),
-        (Some(0), Some(0))
-    );
+    // The worker comes free (a job shows succeeded a moment before its worker's
+    // count drops, so wait for it, within until_ready's bound).
+    let ready = until_ready(&app, |v| v["running"] == 0 && v["queue_depth"] == 0).await;
+    assert_eq!(ready["status"], "ready", "{ready}");
     let r = app.post_json("/v1/zigzag", &grid_request()).await;
     assert_eq!(r.status(), StatusCode::OK);
     app.stop().await.unwrap();
