@@ -245,7 +245,7 @@ pub async fn job_status(
         (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job (or expired)", body = Problem, content_type = "application/problem+json"),
         (status = 409, description = "The job has no result (yet)", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "GeoJSON asked for a request without map.origin", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "GeoJSON asked for a request without map.origin, or writing the result ran past the per-job time limit", body = Problem, content_type = "application/problem+json"),
     ),
     security((), ("bearer" = []))
 )]
@@ -260,7 +260,7 @@ pub async fn job_result(
         .get(id)?
         .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
     match app.jobs.result(id)? {
-        Some(result) => render(result.as_ref(), format, &mission),
+        Some(result) => render(result, format, mission, app.jobs.settings().time_limit).await,
         // Succeeded but gone since: it has just expired or been deleted.
         None if s.status == JobStatus::Succeeded => Err(ApiError::JobNotFound(id.to_string())),
         None => Err(ApiError::NotReady(s.status)),

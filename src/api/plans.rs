@@ -1,5 +1,7 @@
 //! `/v1/plan` and `/v1/zigzag`: planned on the same bounded pool, answered when done.
 
+use std::sync::Arc;
+
 use axum::extract::State;
 use axum::response::Response;
 
@@ -66,7 +68,13 @@ pub async fn post_plan(
             Ok(result)
         })
         .await?;
-    render(&result, format, &mission)
+    render(
+        Arc::new(result),
+        format,
+        mission,
+        app.jobs.settings().time_limit,
+    )
+    .await
 }
 
 /// Differential Evolution and the zigzag only (no FM²): α, cost, zigzag, statistics.
@@ -109,5 +117,11 @@ pub async fn post_zigzag(
             Ok(r)
         })
         .await?;
-    render(&result, format, &mission)
+    render(
+        Arc::new(result),
+        format,
+        mission,
+        app.jobs.settings().time_limit,
+    )
+    .await
 }

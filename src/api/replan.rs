@@ -1,5 +1,7 @@
 //! `/v1/replan`: a new path from where the UAV is, around new obstacles.
 
+use std::sync::Arc;
+
 use axum::extract::State;
 use axum::response::Response;
 
@@ -82,5 +84,11 @@ pub async fn post_replan(
             r
         })
         .await?;
-    render(&result, format, &mission)
+    render(
+        Arc::new(result),
+        format,
+        mission,
+        app.jobs.settings().time_limit,
+    )
+    .await
 }

@@ -29,7 +29,7 @@ pub fn run(path: &Path, format: Format, mission: &MissionOptions, out: Option<&P
         total_ms = result.timings_ms.total,
         "planned"
     );
-    match export::render(&result, format, mission, Layout::Pretty) {
+    match export::render(&result, format, mission, Layout::Pretty, &Control::new()) {
         Ok(rendered) => write_out(rendered.bytes, out),
         Err(e) => bad_input(e),
     }

@@ -34,7 +34,13 @@ pub fn run(path: &Path, plan_file: Option<&Path>, format: Format, out: Option<&P
         total_ms = result.plan.timings_ms.total,
         "replanned"
     );
-    match export::render(&result, format, &MissionOptions::default(), Layout::Pretty) {
+    match export::render(
+        &result,
+        format,
+        &MissionOptions::default(),
+        Layout::Pretty,
+        &Control::new(),
+    ) {
         Ok(rendered) => write_out(rendered.bytes, out),
         Err(e) => bad_input(e),
     }

@@ -4,7 +4,8 @@
 use serde::Serialize;
 
 use super::mission::MissionOptions;
-use super::{kml, qgc, wpl, ExportError};
+use super::{kml, qgc, wpl, ExportError, POLL_EVERY};
+use crate::control::Control;
 use crate::plan::{PlanResult, ZigzagResult};
 use crate::replan::ReplanResult;
 
@@ -172,24 +173,27 @@ pub fn render<R: Exportable>(
     format: Format,
     mission: &MissionOptions,
     layout: Layout,
+    control: &Control,
 ) -> Result<Rendered, RenderError> {
+    control.checkpoint().map_err(|_| ExportError::Cancelled)?;
     let with_path = || result.with_path().ok_or(ExportError::NoPath);
     let bytes = match format {
-        Format::Json => json(result, layout, "result")?,
-        Format::GeoJson => json(&result.geojson()?, layout, "GeoJSON")?,
+        Format::Json => json(result, layout, "result", control)?,
+        Format::GeoJson => json(&result.geojson()?, layout, "GeoJSON", control)?,
         Format::Qgc => {
             let r = with_path()?;
             json(
                 &qgc::qgc_plan(r, &r.waypoints, mission)?,
                 Layout::Pretty,
                 ".plan",
+                control,
             )?
         }
         Format::Wpl => {
             let r = with_path()?;
-            wpl::wpl(r, &r.waypoints, mission)?.into_bytes()
+            wpl::wpl(r, &r.waypoints, mission, control)?.into_bytes()
         }
-        Format::Kml => kml::kml(with_path()?)?.into_bytes(),
+        Format::Kml => kml::kml(with_path()?, control)?.into_bytes(),
     };
     Ok(Rendered {
         bytes,
@@ -198,21 +202,77 @@ pub fn render<R: Exportable>(
     })
 }
 
+/// `value` as JSON, polling `control` every [`POLL_EVERY`] KiB written.
 fn json<T: Serialize + ?Sized>(
     value: &T,
     layout: Layout,
     what: &'static str,
+    control: &Control,
 ) -> Result<Vec<u8>, RenderError> {
-    match layout {
-        Layout::Compact => serde_json::to_vec(value),
-        Layout::Pretty => serde_json::to_vec_pretty(value),
+    let mut out = Polled {
+        bytes: Vec::new(),
+        control,
+        unpolled: 0,
+    };
+    let written = match layout {
+        Layout::Compact => serde_json::to_writer(&mut out, value),
+        Layout::Pretty => serde_json::to_writer_pretty(&mut out, value),
+    };
+    match written {
+        Ok(()) => Ok(out.bytes),
+        Err(_) if control.is_cancelled() => Err(ExportError::Cancelled.into()),
+        Err(source) => Err(RenderError::Serialise { what, source }),
     }
-    .map_err(|source| RenderError::Serialise { what, source })
+}
+
+/// A byte buffer that fails its writes once `control` is cancelled, so that the
+/// serialiser stops within [`POLL_EVERY`] KiB.
+struct Polled<'a> {
+    bytes: Vec<u8>,
+    control: &'a Control,
+    unpolled: usize,
+}
+
+impl std::io::Write for Polled<'_> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.unpolled += buf.len();
+        if self.unpolled >= POLL_EVERY << 10 {
+            self.unpolled = 0;
+            if self.control.checkpoint().is_err() {
+                return Err(std::io::Error::other("cancelled"));
+            }
+        }
+        self.bytes.extend_from_slice(buf);
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn json_stops_within_its_poll_interval_once_cancelled() {
+        // About 20 MB of JSON: past the first poll, the cancelled control stops it.
+        let big: Vec<f64> = (0..1_000_000).map(|i| f64::from(i) * 1.000_000_1).collect();
+        let cancelled = Control::new();
+        cancelled.cancel();
+        let stopped = json(&big, Layout::Compact, "test", &cancelled);
+        assert!(matches!(
+            stopped,
+            Err(RenderError::Export(ExportError::Cancelled))
+        ));
+        let whole = json(&big, Layout::Compact, "test", &Control::new()).unwrap();
+        assert!(whole.len() > 2 * (POLL_EVERY << 10), "{}", whole.len());
+        assert!(
+            whole == serde_json::to_vec(&big).unwrap(),
+            "not serde_json's own bytes"
+        );
+    }
 
     #[test]
     fn names_and_media_types_go_both_ways() {

@@ -16,6 +16,9 @@ pub enum ExportError {
     /// Mission files need at least one waypoint.
     #[error("the plan has no path to turn into waypoints")]
     NoPath,
+    /// The request's control was cancelled while writing (time limit, client gone).
+    #[error("writing the result was cancelled")]
+    Cancelled,
 }
 
 /// A plan as a FeatureCollection: the area (Polygon), the zigzag (LineString) and

@@ -9,12 +9,14 @@
 use std::fmt::Write;
 
 use super::ExportError;
+use crate::control::Control;
 use crate::plan::PlanResult;
 use crate::terrain::GeoOrigin;
 
 /// The KML document of `result`. Fails with [`ExportError::NoOrigin`] without a
-/// georeference.
-pub fn kml(result: &PlanResult) -> Result<String, ExportError> {
+/// georeference, and with [`ExportError::Cancelled`] once `control` is (polled every
+/// [`super::POLL_EVERY`] points).
+pub fn kml(result: &PlanResult, control: &Control) -> Result<String, ExportError> {
     let origin = result.origin.as_ref().ok_or(ExportError::NoOrigin)?;
     let mut ring = result.area.clone();
     if let Some(&first) = ring.first() {
@@ -25,6 +27,7 @@ pub fn kml(result: &PlanResult) -> Result<String, ExportError> {
             origin,
             pts.iter().map(|p| [p[0], p[1], 0.0]),
             /* with_altitude */ false,
+            control,
         )
     };
     let summary = format!(
@@ -53,7 +56,7 @@ pub fn kml(result: &PlanResult) -> Result<String, ExportError> {
     out.push_str("    <Polygon>\n      <tessellate>1</tessellate>\n");
     out.push_str("      <altitudeMode>clampToGround</altitudeMode>\n");
     out.push_str("      <outerBoundaryIs><LinearRing><coordinates>");
-    out.push_str(&flat(&ring));
+    out.push_str(&flat(&ring)?);
     out.push_str("</coordinates></LinearRing></outerBoundaryIs>\n    </Polygon>\n");
     out.push_str("  </Placemark>\n");
 
@@ -66,7 +69,7 @@ pub fn kml(result: &PlanResult) -> Result<String, ExportError> {
             result.alpha_deg, result.cost_m
         ),
     );
-    line_string(&mut out, "clampToGround", true, &flat(&result.zigzag));
+    line_string(&mut out, "clampToGround", true, &flat(&result.zigzag)?);
     out.push_str("  </Placemark>\n");
 
     placemark_open(
@@ -82,7 +85,7 @@ pub fn kml(result: &PlanResult) -> Result<String, ExportError> {
         &mut out,
         "absolute",
         false,
-        &coordinates(origin, result.path.iter().copied(), true),
+        &coordinates(origin, result.path.iter().copied(), true, control)?,
     );
     out.push_str("  </Placemark>\n</Document>\n</kml>\n");
     Ok(out)
@@ -149,9 +152,13 @@ fn coordinates(
     origin: &GeoOrigin,
     points: impl Iterator<Item = [f64; 3]>,
     with_altitude: bool,
-) -> String {
+    control: &Control,
+) -> Result<String, ExportError> {
     let mut s = String::new();
     for (k, p) in points.enumerate() {
+        if k % super::POLL_EVERY == 0 {
+            control.checkpoint().map_err(|_| ExportError::Cancelled)?;
+        }
         let [lon, lat] = origin.to_lon_lat(p[0], p[1]);
         if k > 0 {
             s.push(' ');
@@ -162,7 +169,7 @@ fn coordinates(
             write!(s, "{lon:.8},{lat:.8}")
         };
     }
-    s
+    Ok(s)
 }
 
 #[cfg(test)]

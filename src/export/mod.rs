@@ -11,4 +11,9 @@ pub mod waypoints;
 pub mod wpl;
 
 pub use self::format::{render, Format};
+
+/// Items (points, waypoints, bytes in KiB) written between two polls of the
+/// request's control: frequent enough to stop within milliseconds, rare enough to
+/// cost nothing.
+pub const POLL_EVERY: usize = 4096;
 pub use self::geojson::{plan_geojson, zigzag_geojson, ExportError};

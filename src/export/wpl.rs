@@ -11,6 +11,7 @@ use std::fmt::Write;
 use super::mission::{geo_mission, GeoPoint, MissionOptions, MAV_CMD_NAV_WAYPOINT};
 use super::waypoints::Waypoints;
 use super::ExportError;
+use crate::control::Control;
 use crate::plan::PlanResult;
 
 /// The first line of the format.
@@ -20,11 +21,13 @@ pub const WPL_HEADER: &str = "QGC WPL 110";
 ///
 /// Latitudes and longitudes carry 8 decimals (about a millimetre), altitudes and
 /// parameters 6. Fails with [`ExportError::NoOrigin`] without a georeference and
-/// [`ExportError::NoPath`] without waypoints.
+/// [`ExportError::NoPath`] without waypoints, and with [`ExportError::Cancelled`]
+/// once `control` is (polled every [`super::POLL_EVERY`] waypoints).
 pub fn wpl(
     result: &PlanResult,
     waypoints: &Waypoints,
     options: &MissionOptions,
+    control: &Control,
 ) -> Result<String, ExportError> {
     let mission = geo_mission(result, waypoints, options.altitude_frame)?;
     let mut out = String::new();
@@ -36,6 +39,9 @@ pub fn wpl(
     // NAV_WAYPOINT. PX4 would read it as north; the .plan carries null (unchanged).
     let params = [options.hold_s, options.acceptance_radius_m, 0.0, 0.0];
     for (k, w) in mission.waypoints.iter().enumerate() {
+        if k % super::POLL_EVERY == 0 {
+            control.checkpoint().map_err(|_| ExportError::Cancelled)?;
+        }
         line(&mut out, k + 1, false, frame, params, w);
     }
     Ok(out)

@@ -356,7 +356,7 @@ fn the_wpl_file_reads_back_line_by_line_with_home_first_in_both_frames() {
             acceptance_radius_m: 2.0,
             ..MissionOptions::default()
         };
-        let text = wpl(&ex.result, w, &options).unwrap();
+        let text = wpl(&ex.result, w, &options, &Control::new()).unwrap();
         assert!(text.ends_with('\n'));
         let items = parse_wpl(&text);
         assert_eq!(items.len(), w.points.len() + 1, "home, then the waypoints");
@@ -398,7 +398,7 @@ fn parse_coordinates(text: &str) -> Vec<Vec<f64>> {
 #[test]
 fn the_kml_document_parses_with_the_area_the_zigzag_and_the_absolute_3d_path() {
     let ex = example();
-    let text = kml(&ex.result).unwrap();
+    let text = kml(&ex.result, &Control::new()).unwrap();
     let doc = roxmltree::Document::parse(&text).expect("well-formed XML");
     let root = doc.root_element();
     assert_eq!(root.tag_name().name(), "kml");
@@ -472,10 +472,13 @@ fn without_an_origin_the_mission_files_are_refused() {
         ExportError::NoOrigin
     );
     assert_eq!(
-        wpl(&result, &w, &options).unwrap_err(),
+        wpl(&result, &w, &options, &Control::new()).unwrap_err(),
         ExportError::NoOrigin
     );
-    assert_eq!(kml(&result).unwrap_err(), ExportError::NoOrigin);
+    assert_eq!(
+        kml(&result, &Control::new()).unwrap_err(),
+        ExportError::NoOrigin
+    );
 }
 
 #[test]
@@ -488,7 +491,43 @@ fn without_waypoints_the_mission_files_are_refused() {
         ExportError::NoPath
     );
     assert_eq!(
-        wpl(&ex.result, &empty, &options).unwrap_err(),
+        wpl(&ex.result, &empty, &options, &Control::new()).unwrap_err(),
         ExportError::NoPath
+    );
+}
+
+#[test]
+fn a_cancelled_control_stops_every_format() {
+    use fm2cover::export::format::{render, Layout, RenderError};
+    use fm2cover::export::Format;
+    let ex = example();
+    let cancelled = Control::new();
+    cancelled.cancel();
+    let options = MissionOptions::default();
+    for format in Format::ALL {
+        let fresh = render(
+            &ex.result,
+            format,
+            &options,
+            Layout::Compact,
+            &Control::new(),
+        );
+        assert!(fresh.is_ok(), "{format:?}: {fresh:?}");
+        let stopped = render(&ex.result, format, &options, Layout::Compact, &cancelled);
+        assert!(
+            matches!(stopped, Err(RenderError::Export(ExportError::Cancelled))),
+            "{format:?}: {:?}",
+            stopped.map(|r| r.bytes.len())
+        );
+    }
+    // The writers themselves poll too, past the check on entry.
+    let w = &ex.result.waypoints;
+    assert_eq!(
+        wpl(&ex.result, w, &options, &cancelled).unwrap_err(),
+        ExportError::Cancelled
+    );
+    assert_eq!(
+        kml(&ex.result, &cancelled).unwrap_err(),
+        ExportError::Cancelled
     );
 }
