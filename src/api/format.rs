@@ -9,6 +9,7 @@ use axum::http::{header, HeaderValue};
 use axum::response::{IntoResponse, Response};
 
 use super::error::ApiError;
+use super::AppState;
 use crate::control::Control;
 use crate::export::format::{Exportable, Layout, RenderError};
 use crate::export::mission::MissionOptions;
@@ -44,17 +45,18 @@ impl Drop for CancelOnDrop {
 }
 
 /// `result` in `format`, compact where the format is JSON, written on a blocking
-/// thread under a control that a dropped connection or `limit` (the per-job time
-/// limit) cancels: a result of millions of points takes the writer a while.
+/// thread under a control that a dropped connection or the per-job time limit
+/// cancels: a result of millions of points takes the writer a while.
 pub async fn render<R>(
+    app: &AppState,
     result: Arc<R>,
     format: Format,
     mission: MissionOptions,
-    limit: Duration,
 ) -> Result<Response, ApiError>
 where
     R: Exportable + Send + Sync + 'static,
 {
+    let limit: Duration = app.jobs.settings().time_limit;
     let flag = Arc::new(AtomicBool::new(false));
     let _gone = CancelOnDrop(Arc::clone(&flag));
     let control = Control::new().with_cancel_flag(Arc::clone(&flag));

@@ -260,7 +260,7 @@ pub async fn job_result(
         .get(id)?
         .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
     match app.jobs.result(id)? {
-        Some(result) => render(result, format, mission, app.jobs.settings().time_limit).await,
+        Some(result) => render(&app, result, format, mission).await,
         // Succeeded but gone since: it has just expired or been deleted.
         None if s.status == JobStatus::Succeeded => Err(ApiError::JobNotFound(id.to_string())),
         None => Err(ApiError::NotReady(s.status)),

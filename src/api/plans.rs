@@ -68,13 +68,7 @@ pub async fn post_plan(
             Ok(result)
         })
         .await?;
-    render(
-        Arc::new(result),
-        format,
-        mission,
-        app.jobs.settings().time_limit,
-    )
-    .await
+    render(&app, Arc::new(result), format, mission).await
 }
 
 /// Differential Evolution and the zigzag only (no FM²): α, cost, zigzag, statistics.
@@ -117,11 +111,5 @@ pub async fn post_zigzag(
             Ok(r)
         })
         .await?;
-    render(
-        Arc::new(result),
-        format,
-        mission,
-        app.jobs.settings().time_limit,
-    )
-    .await
+    render(&app, Arc::new(result), format, mission).await
 }

@@ -84,11 +84,5 @@ pub async fn post_replan(
             r
         })
         .await?;
-    render(
-        Arc::new(result),
-        format,
-        mission,
-        app.jobs.settings().time_limit,
-    )
-    .await
+    render(&app, Arc::new(result), format, mission).await
 }
