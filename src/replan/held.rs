@@ -40,6 +40,8 @@ pub struct UnbuiltHeldPlan {
     zigzag: coverage::Zigzag,
     line: Vec<[f64; 2]>,
     params: Vec<f64>,
+    /// The path in the plane, what the footprints are measured from.
+    xy: Vec<[f64; 2]>,
     started: Instant,
 }
 
@@ -47,10 +49,12 @@ impl UnbuiltHeldPlan {
     /// The most [`HeldPlan::bytes`] the built plan can hold: what is built so far,
     /// and the footprints' bound ([`coverage::SuffixFootprints::estimate`]).
     pub fn estimate(&self) -> usize {
-        let xy: Vec<[f64; 2]> = self.result.path.iter().map(|q| [q[0], q[1]]).collect();
         let half_width = self.mission.params.band_spacing_m / 2.0;
-        let footprints =
-            coverage::SuffixFootprints::estimate(self.mission.area.vertices(), &xy, half_width);
+        let footprints = coverage::SuffixFootprints::estimate(
+            self.mission.area.vertices(),
+            &self.xy,
+            half_width,
+        );
         fixed_bytes(&self.request, &self.mission)
             + 16 * self.line.len()
             + 8 * self.params.len()
@@ -61,10 +65,9 @@ impl UnbuiltHeldPlan {
     /// every chunk.
     pub fn build(self, control: &Control) -> Result<HeldPlan, Cancelled> {
         let p = &self.mission.params;
-        let xy: Vec<[f64; 2]> = self.result.path.iter().map(|q| [q[0], q[1]]).collect();
         let footprints = coverage::SuffixFootprints::new(
             self.mission.area.vertices(),
-            &xy,
+            &self.xy,
             p.band_spacing_m / 2.0,
             control,
         )?;
@@ -95,6 +98,7 @@ impl HeldPlan {
         let zigzag = coverage::zigzag(mission.area.vertices(), result.alpha_deg, p.band_spacing_m);
         let line = zigzag.polyline(ARC_STEP_M);
         let params = Along::new(&line).project_path(&result.path);
+        let xy = result.path.iter().map(|q| [q[0], q[1]]).collect();
         UnbuiltHeldPlan {
             request,
             mission,
@@ -102,6 +106,7 @@ impl HeldPlan {
             zigzag,
             line,
             params,
+            xy,
             started,
         }
     }

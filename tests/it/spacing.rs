@@ -2,6 +2,7 @@
 //! terrain following: adherence, clearance and the climb bound (issue 15, items 2, 4).
 
 use fm2cover::control::Control;
+use fm2cover::geometry::distance_to_polyline;
 use fm2cover::plan::{plan_request, PlanResult};
 use fm2cover::request::{Limits, PlanRequest};
 use fm2cover::terrain::{Map, SyntheticTerrain};
@@ -55,22 +56,6 @@ fn map_of(req: &PlanRequest) -> Map {
     req.parse(&Limits::default()).unwrap().map
 }
 
-fn distance_to_polyline(p: [f64; 2], line: &[[f64; 2]]) -> f64 {
-    line.windows(2)
-        .map(|s| {
-            let (a, b) = (s[0], s[1]);
-            let d = [b[0] - a[0], b[1] - a[1]];
-            let len2 = d[0] * d[0] + d[1] * d[1];
-            let t = if len2 > 0.0 {
-                (((p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1]) / len2).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            (a[0] + t * d[0] - p[0]).hypot(a[1] + t * d[1] - p[1])
-        })
-        .fold(f64::INFINITY, f64::min)
-}
-
 /// A valid plan at spacing `d`: in the corridor (within its radius of the zigzag,
 /// give or take a planning cell's half diagonal, the corridor's rasterisation), at
 /// least L_w/2 above the ground (measured here on the DEM), and covering the area.
@@ -79,9 +64,10 @@ fn assert_valid(req: &PlanRequest, r: &PlanResult, radius: f64) {
     let level = r.flight_level.target_m;
     let cell = r.grid.planning_cell_size_m;
     let slack = cell * std::f64::consts::FRAC_1_SQRT_2 + 1e-9;
+    let zigzag: Vec<[f64; 3]> = r.zigzag.iter().map(|q| [q[0], q[1], 0.0]).collect();
     let (mut worst_off, mut lowest) = (0.0f64, f64::INFINITY);
     for p in &r.path {
-        worst_off = worst_off.max(distance_to_polyline([p[0], p[1]], &r.zigzag));
+        worst_off = worst_off.max(distance_to_polyline([p[0], p[1], 0.0], &zigzag));
         lowest = lowest.min(p[2] - map.ground(p[0], p[1]));
     }
     assert!(worst_off <= radius + slack, "{worst_off} m off the zigzag");
