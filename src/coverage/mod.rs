@@ -2,6 +2,7 @@
 
 pub mod breaks;
 pub mod clip;
+pub mod ends;
 pub mod footprint;
 pub mod metrics;
 pub mod suffix;
@@ -9,6 +10,9 @@ pub mod zigzag;
 
 pub use breaks::breakpoints;
 pub use clip::outside_length;
+pub use ends::{
+    best_candidate, candidates, mission_estimate, zigzag_in_order, Candidate, FlightOrder,
+};
 pub use footprint::footprint_coverage;
 pub use metrics::{notch_length, strip_coverage};
 pub use suffix::SuffixFootprints;

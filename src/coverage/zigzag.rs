@@ -259,11 +259,17 @@ pub fn cost(polygon: &[[f64; 2]], alpha_deg: f64, spacing_m: f64) -> f64 {
 /// Degenerate input (see [`cost`]) gives an empty zigzag with infinite cost.
 pub fn zigzag(polygon: &[[f64; 2]], alpha_deg: f64, spacing_m: f64) -> Zigzag {
     let mut strips = Vec::new();
-    let Some(frame) = layout(polygon, alpha_deg, spacing_m, &mut strips) else {
-        return Zigzag::empty(alpha_deg, spacing_m);
-    };
+    match layout(polygon, alpha_deg, spacing_m, &mut strips) {
+        Some(frame) => from_strips(&frame, &strips, alpha_deg),
+        None => Zigzag::empty(alpha_deg, spacing_m),
+    }
+}
+
+/// The zigzag walked over laid-out strips in `frame` (see [`layout`], [`walk`]).
+pub(crate) fn from_strips(frame: &Frame, strips: &[[f64; 2]], alpha_deg: f64) -> Zigzag {
+    let spacing_m = frame.spacing;
     let mut bands = Vec::with_capacity(strips.len());
-    let (band_length_m, arc_length_m) = walk(&frame, &strips, |i, s0, s1| {
+    let (band_length_m, arc_length_m) = walk(frame, strips, |i, s0, s1| {
         let t = frame.t0 + (i as f64 + 0.5) * frame.spacing;
         bands.push(Band {
             start: frame.point(s0, t),

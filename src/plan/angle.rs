@@ -60,7 +60,13 @@ pub fn search(
             Boundary::Midpoint
         },
     };
-    let ct = |a: f64| coverage::cost(polygon, a, d);
+    // With a home the objective is the whole mission: the flown Ct plus both transit
+    // legs, estimated in the plane (docs/DECISIONS.md, "Home, take-off and return").
+    let home = p.home;
+    let ct = |a: f64| match home {
+        None => coverage::cost(polygon, a, d),
+        Some(h) => coverage::mission_estimate(polygon, a, d, h),
+    };
     let t = Instant::now();
     let outcome = optimize::minimize(|x: &[f64]| ct(x[0]), &bounds, &p.de, control)?;
     let de_ms = elapsed_ms(t);

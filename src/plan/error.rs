@@ -35,6 +35,16 @@ pub enum Infeasible {
     /// [`ScanError::Cancelled`].
     #[error(transparent)]
     Scan(ScanError),
+    /// A transit leg between home and the zigzag has no plan (the [`Fm2Error`] says
+    /// why: too many cells for the FM² cell limit, a corridor cut, …). Never
+    /// [`Fm2Error::Cancelled`].
+    #[error("the transit leg {leg}: {error}")]
+    Transit {
+        /// "from home to the first band" or "from the last band to home".
+        leg: &'static str,
+        /// Why.
+        error: Fm2Error,
+    },
     /// Replan: new obstacle `obstacle` (its index in the request) closes the corridor
     /// near (x, y).
     #[error("obstacle {obstacle} closes the corridor near ({x:.1}, {y:.1}) m: no free way along the zigzag passes it")]
@@ -70,6 +80,7 @@ impl Infeasible {
                 Fm2Error::CorridorCut { .. } => "/params/corridor_radius_m",
                 Fm2Error::EmptyZigzag | Fm2Error::Descent(_) | Fm2Error::Cancelled => "",
             },
+            Self::Transit { .. } => "/params/home",
             Self::Optimiser(_) => "/params/de",
             Self::Scan(_) => "/params/angle_range_deg",
             Self::ObstacleClosesCorridor { obstacle, .. } => {
@@ -123,6 +134,14 @@ impl From<ScanError> for PlanError {
 }
 
 impl PlanError {
+    /// A transit leg's FM² failed: infeasible, unless it was cancelled.
+    pub fn from_transit(leg: &'static str, e: Fm2Error) -> Self {
+        match e {
+            Fm2Error::Cancelled => Self::Cancelled,
+            error => Self::Infeasible(Infeasible::Transit { leg, error }),
+        }
+    }
+
     /// A replan's FM² from the UAV's position failed: infeasible, unless it was
     /// cancelled.
     pub fn from_position(e: Fm2Error) -> Self {
@@ -180,6 +199,14 @@ mod tests {
                 Infeasible::Fm2(Fm2Error::EmptyZigzag),
                 "",
                 "gradient descent failed: empty zigzag",
+            ),
+            (
+                Infeasible::Transit {
+                    leg: "from home to the first band",
+                    error: Fm2Error::TooLarge { cells: 9, limit: 8, cell_m: 10.0 },
+                },
+                "/params/home",
+                "the transit leg from home to the first band: the corridor's box needs 9 cells of 10.000 m, more than the FM² cell limit of 8 (--max-fm2-cells, FM2COVER_MAX_FM2_CELLS): split the area, widen the band spacing or use coarser cells",
             ),
             (
                 Infeasible::Optimiser(DeError::NoGenerations),

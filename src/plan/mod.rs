@@ -4,6 +4,7 @@
 pub mod angle;
 mod error;
 mod result;
+pub mod transit;
 
 use std::time::Instant;
 
@@ -17,6 +18,7 @@ pub use result::{
     adherence, grid_report, CostAngle, CoverageReport, DeReport, FlightLevelReport, GridReport,
     OptimumReport, OptimumSource, PlanResult, Timings, ZigzagResult,
 };
+pub use transit::TransitReport;
 
 /// Arcs are drawn with points at most this many metres apart (and the corridor is
 /// rasterised from them): a fraction of the smallest sensible cell.
@@ -114,6 +116,19 @@ pub fn plan(
     )?;
     let path_length_m = crate::geometry::length3(&path.points);
     let metrics = elapsed_ms(t);
+    let transit = match (p.home, zz.flight_order, zz.mission_estimate_m) {
+        (Some(home), Some(order), Some(estimate)) => Some(transit::plan_transit(
+            map,
+            p,
+            limits,
+            home,
+            (order, estimate),
+            &path,
+            control,
+        )?),
+        _ => None,
+    };
+    let mission_length_m = transit.as_ref().map(|t| t.out_m + path_length_m + t.back_m);
     control.report(Stage::Done, 1.0);
     let Fm2Timings {
         velocity,
@@ -143,6 +158,8 @@ pub fn plan(
         grid: grid_report(map, p.refine),
         area: zz.area,
         origin: zz.origin,
+        transit,
+        mission_length_m,
         timings_ms: Timings {
             validate: 0.0,
             de: zz.timings_ms.de,
@@ -180,8 +197,13 @@ pub fn plan_zigzag(mission: &Mission, control: &Control) -> Result<ZigzagResult,
     let t = Instant::now();
     // The footprint of the flown zigzag; arcs at 8 segments each keep the band ends
     // exact and the buffer cheap.
-    let coarse = coverage::zigzag(mission.area.vertices(), zz.alpha_deg, zz.band_spacing_m)
-        .polyline(f64::INFINITY);
+    let (flown, _) = transit::flown_zigzag(
+        mission.area.vertices(),
+        zz.alpha_deg,
+        zz.band_spacing_m,
+        mission.params.home,
+    );
+    let coarse = flown.polyline(f64::INFINITY);
     let (area_m2, covered_fraction) = coverage::footprint_coverage(
         mission.area.vertices(),
         &coarse,
@@ -206,10 +228,15 @@ pub fn best_zigzag(mission: &Mission, control: &Control) -> Result<ZigzagResult,
     let found = angle::search(polygon, &mission.params, control)?;
     let t = Instant::now();
     let alpha = found.alpha_deg;
-    let zz: Zigzag = coverage::zigzag(polygon, alpha, d);
+    let (zz, order): (Zigzag, _) = transit::flown_zigzag(polygon, alpha, d, mission.params.home);
     let line = zz.polyline(ARC_STEP_M);
     control.checkpoint()?;
     let (outside, _) = coverage::outside_length(polygon, &line, control)?;
+    let mut optimum = found.optimum;
+    if order.is_some() {
+        // The search minimised the mission; the report keeps Ct of the flown zigzag.
+        optimum.cost_m = zz.cost_m;
+    }
     Ok(ZigzagResult {
         alpha_deg: alpha,
         cost_m: zz.cost_m,
@@ -217,7 +244,7 @@ pub fn best_zigzag(mission: &Mission, control: &Control) -> Result<ZigzagResult,
         bands: zz.bands,
         band_spacing_m: d,
         de: found.de,
-        optimum: found.optimum,
+        optimum,
         coverage: CoverageReport {
             area_m2: mission.area.area(),
             covered_fraction: 0.0,
@@ -225,6 +252,8 @@ pub fn best_zigzag(mission: &Mission, control: &Control) -> Result<ZigzagResult,
         },
         area: polygon.to_vec(),
         origin: mission.map.origin().copied(),
+        flight_order: order.map(|o| o.0),
+        mission_estimate_m: order.map(|o| o.1),
         timings_ms: Timings {
             de: found.de_ms,
             optimum: found.optimum_ms,
@@ -278,6 +307,8 @@ mod tests {
             waypoint_tolerance_m: 0.25,
             refine: 1,
             max_climb_deg: None,
+            home: None,
+            transit_agl_m: 5.0,
         };
         let mission = Mission { map, area, params };
         let limits = Limits {

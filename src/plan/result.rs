@@ -61,8 +61,9 @@ pub struct OptimumReport {
     pub alpha_deg: f64,
     /// Ct at α (m), the same as the result's `cost_m`.
     pub cost_m: f64,
-    /// How much DE's best cost is above `cost_m`, as a fraction of `cost_m`
-    /// (0 when DE found the optimum).
+    /// How much DE's best cost is above the optimum's, as a fraction of it (0 when
+    /// DE found the optimum). With `params.home` both are of the mission estimate
+    /// (`mission_estimate_m`), the objective then, as are `de`'s statistics.
     pub de_excess: f64,
     /// Ct evaluations of the scan and the refinements, DE's not included.
     pub evaluations: usize,
@@ -178,6 +179,15 @@ pub struct ZigzagResult {
     #[serde(skip_serializing_if = "Option::is_none")]
     #[schema(value_type = Option<Object>)]
     pub origin: Option<GeoOrigin>,
+    /// With `params.home`: the order the zigzag is flown in, the shortest mission of
+    /// the four (`zigzag`, `bands` and `cost_m` are of that order).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Object>)]
+    pub flight_order: Option<crate::coverage::FlightOrder>,
+    /// With `params.home`: Ct plus both transit legs as straight lines in the plane,
+    /// what the angle search minimised (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mission_estimate_m: Option<f64>,
     /// Stage timings (ms).
     pub timings_ms: Timings,
 }
@@ -228,6 +238,13 @@ pub struct PlanResult {
     #[serde(skip_serializing_if = "Option::is_none")]
     #[schema(value_type = Option<Object>)]
     pub origin: Option<GeoOrigin>,
+    /// With `params.home`: the transit legs from home to the zigzag and back, in 3D.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub transit: Option<super::TransitReport>,
+    /// With `params.home`: the whole mission's length, `transit.out_m` +
+    /// `path_length_m` + `transit.back_m` (m, 3D).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mission_length_m: Option<f64>,
     /// Stage timings (ms).
     pub timings_ms: Timings,
 }

@@ -95,7 +95,12 @@ impl HeldPlan {
     ) -> UnbuiltHeldPlan {
         let started = Instant::now();
         let p = &mission.params;
-        let zigzag = coverage::zigzag(mission.area.vertices(), result.alpha_deg, p.band_spacing_m);
+        let (zigzag, _) = crate::plan::transit::flown_zigzag(
+            mission.area.vertices(),
+            result.alpha_deg,
+            p.band_spacing_m,
+            p.home,
+        );
         let line = zigzag.polyline(ARC_STEP_M);
         let params = Along::new(&line).project_path(&result.path);
         let xy = result.path.iter().map(|q| [q[0], q[1]]).collect();

@@ -133,6 +133,8 @@ pub(super) fn build(
             grid: plan::grid_report(map, p.refine),
             area: input.mission.area.vertices().to_vec(),
             origin: map.origin().copied(),
+            transit: None,
+            mission_length_m: None,
             timings_ms: Timings {
                 validate: clock.validate,
                 de: 0.0,

@@ -11,7 +11,7 @@ use super::along::Along;
 use super::held::{check_held, Held};
 use super::obstacles::{add_to_map, check_obstacles, CheckedObstacle, UsedObstacle};
 use super::ARC_STEP_M;
-use crate::coverage::{self, Zigzag};
+use crate::coverage::Zigzag;
 use crate::geometry::dist2;
 use crate::request::{
     AreaSpec, FieldError, InvalidRequest, Limits, MapSpec, Mission, ParamsSpec, PlanRequest,
@@ -304,7 +304,12 @@ fn locate<'h>(
         Held::Plan(h) => (Cow::Borrowed(&h.zigzag), Along::new(&h.line)),
         _ => {
             let p = &mission.params;
-            let zz = coverage::zigzag(mission.area.vertices(), alpha_deg, p.band_spacing_m);
+            let (zz, _) = crate::plan::transit::flown_zigzag(
+                mission.area.vertices(),
+                alpha_deg,
+                p.band_spacing_m,
+                p.home,
+            );
             let line = zz.polyline(ARC_STEP_M);
             (Cow::Owned(zz), Along::new(line))
         }

@@ -6,6 +6,7 @@
 //! line can print the field. A request's errors are reported all at once.
 
 mod area;
+mod home;
 pub mod limits;
 mod map;
 mod non_finite;
@@ -21,6 +22,7 @@ use utoipa::ToSchema;
 use crate::terrain::Map;
 
 pub use area::AreaPolygon;
+pub use home::{HomeSpec, LonLat};
 pub use limits::{Limits, MAX_HEIGHT_M};
 pub use obstacles::{check_obstacles, ObstacleSpec};
 pub use params::Params;

@@ -38,6 +38,10 @@ pub struct Params {
     pub refine: usize,
     /// Steepest climb or descent of the path (degrees), when bounded.
     pub max_climb_deg: Option<f64>,
+    /// Take-off and landing point in the local frame, when the mission has one.
+    pub home: Option<[f64; 2]>,
+    /// Height of the transit legs above the ground (m); the flight level by default.
+    pub transit_agl_m: f64,
 }
 
 /// The request's settings, checked: every error pushed to `errors`. Without a
@@ -98,6 +102,8 @@ pub(super) fn parse_params(
             format!("must be in (0, 90) degrees from the horizontal, got {v}"),
         ));
     }
+    let home = super::home::parse_home(spec.home.as_ref(), map, errors);
+    let transit_agl_m = super::home::parse_transit_agl(spec.transit_agl_m, level, map, errors);
     let angle_range_deg = angle_range(spec.angle_range_deg, errors);
     let waypoint_tolerance_m = waypoint_tolerance(spec.waypoint_tolerance_m, map, level, errors);
     let de = de_settings(spec.de.as_ref(), limits, errors);
@@ -116,6 +122,8 @@ pub(super) fn parse_params(
         waypoint_tolerance_m: waypoint_tolerance_m?,
         refine,
         max_climb_deg,
+        home,
+        transit_agl_m,
     })
 }
 

@@ -136,6 +136,15 @@ pub struct ParamsSpec {
     /// only ever raised to meet it; `flight_level.max_climb_deg` reports the steepest.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_climb_deg: Option<f64>,
+    /// Take-off and landing point: `[x, y]` in metres, or `{lon, lat}` (needs
+    /// `map.origin`); inside the map and off obstacles. With it the mission flies home →
+    /// zigzag → home, the transit legs planned in 3D through the same map, and the
+    /// angle and the zigzag's flight order minimise the whole mission.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub home: Option<super::home::HomeSpec>,
+    /// Height of the transit legs above the ground (m, default the flight level).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub transit_agl_m: Option<f64>,
 }
 
 /// Differential Evolution settings (all optional; defaults are the paper's).

@@ -217,6 +217,12 @@ impl Map {
         self.blocked_layers[i + self.width * j] as usize
     }
 
+    /// Whether an obstacle blocks column (i, j) above its terrain.
+    pub fn under_obstacle(&self, i: usize, j: usize) -> bool {
+        let n = i + self.width * j;
+        self.blocked_layers[n] > self.terrain_layers[n]
+    }
+
     /// Whether cell (i, j, k) is free space.
     pub fn is_free(&self, i: usize, j: usize, k: usize) -> bool {
         k >= self.blocked_layers(i, j) && k < self.layers
