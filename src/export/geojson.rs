@@ -1,5 +1,6 @@
 //! GeoJSON (RFC 7946): the area, the zigzag and the FM² path as a FeatureCollection
-//! in WGS84 longitude/latitude, altitudes in metres.
+//! in WGS84 longitude/latitude, altitudes in metres; with a home, the home and the
+//! transit legs too.
 
 use ::geojson::{Feature, FeatureCollection, Geometry, GeometryValue, JsonObject};
 use serde_json::json;
@@ -34,6 +35,10 @@ pub fn plan_geojson(r: &PlanResult) -> Result<FeatureCollection, ExportError> {
         "flight_level": r.flight_level,
         "coverage": r.coverage,
     }));
+    let mut summary = summary;
+    if let Some(m) = r.mission_length_m {
+        summary.insert("mission_length_m".into(), json!(m));
+    }
     let path: Vec<Vec<f64>> = r
         .path
         .iter()
@@ -48,7 +53,35 @@ pub fn plan_geojson(r: &PlanResult) -> Result<FeatureCollection, ExportError> {
         "path",
         json!({ "length_m": r.path_length_m, "flight_level": r.flight_level }),
     ));
+    if let Some(t) = &r.transit {
+        features.extend(transit_features(origin, t));
+    }
     Ok(collection(features, summary))
+}
+
+/// With a home: the home (Point, role `home`) and each transit leg (LineString of
+/// [lon, lat, altitude m], role `transit`, `leg` "out" or "back").
+fn transit_features(origin: &GeoOrigin, t: &crate::plan::TransitReport) -> Vec<Feature> {
+    let ll = |p: &[f64; 3]| {
+        let [lon, lat] = origin.to_lon_lat(p[0], p[1]);
+        vec![lon, lat, p[2]]
+    };
+    let leg = |points: &[[f64; 3]], name: &str, length_m: f64| {
+        feature(
+            GeometryValue::new_line_string(points.iter().map(ll).collect::<Vec<_>>()),
+            "transit",
+            json!({ "leg": name, "length_m": length_m, "agl_m": t.agl_m }),
+        )
+    };
+    vec![
+        feature(
+            GeometryValue::new_point(ll(&t.home)),
+            "home",
+            json!({ "ground_m": t.home[2] }),
+        ),
+        leg(&t.out, "out", t.out_m),
+        leg(&t.back, "back", t.back_m),
+    ]
 }
 
 /// A zigzag-only answer as a FeatureCollection of the area and the zigzag.

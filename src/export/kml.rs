@@ -1,7 +1,8 @@
 //! KML 2.2 (OGC 07-147r2) for a look in Google Earth: the area (Polygon on the
 //! ground), the zigzag (LineString clamped to the ground) and the FM² path
 //! (LineString, `altitudeMode` absolute: heights above mean sea level, the map's
-//! datum taken as MSL, see [`super::mission`]), each with a name and a style.
+//! datum taken as MSL, see [`super::mission`]), each with a name and a style; with a
+//! home, the home and the transit legs as placemarks of their own.
 //!
 //! Written by hand: the document is small and fixed, and every text goes through
 //! [`escape`].
@@ -51,6 +52,9 @@ pub fn kml(result: &PlanResult, control: &Control) -> Result<String, ExportError
     style(&mut out, "area", "ff00a5ff", 2.0, Some("4000a5ff"));
     style(&mut out, "zigzag", "ffffffff", 1.5, None);
     style(&mut out, "path", "ff0000ff", 3.0, None);
+    if result.transit.is_some() {
+        style(&mut out, "transit", "ffff00ff", 2.0, None);
+    }
 
     placemark_open(&mut out, "Area", "area", "The area to cover.");
     out.push_str("    <Polygon>\n      <tessellate>1</tessellate>\n");
@@ -87,8 +91,62 @@ pub fn kml(result: &PlanResult, control: &Control) -> Result<String, ExportError
         false,
         &coordinates(origin, result.path.iter().copied(), true, control)?,
     );
-    out.push_str("  </Placemark>\n</Document>\n</kml>\n");
+    out.push_str("  </Placemark>\n");
+    if let Some(t) = &result.transit {
+        transit_placemarks(&mut out, origin, t, control)?;
+    }
+    out.push_str("</Document>\n</kml>\n");
     Ok(out)
+}
+
+/// With a home: the home (Point on the ground) and each transit leg (LineString,
+/// altitudes above mean sea level), named "Home", "Transit out", "Transit back" and
+/// styled `transit`, their role in `ExtendedData`.
+fn transit_placemarks(
+    out: &mut String,
+    origin: &GeoOrigin,
+    t: &crate::plan::TransitReport,
+    control: &Control,
+) -> Result<(), ExportError> {
+    placemark_open(out, "Home", "transit", "Take-off and landing.");
+    role(out, "home");
+    let home = coordinates(origin, std::iter::once(t.home), true, control)?;
+    let _ = writeln!(
+        out,
+        "    <Point>\n      <altitudeMode>absolute</altitudeMode>\n      <coordinates>{home}</coordinates>\n    </Point>"
+    );
+    out.push_str("  </Placemark>\n");
+    for (name, leg, points, length) in [
+        ("Transit out", "out", &t.out, t.out_m),
+        ("Transit back", "back", &t.back, t.back_m),
+    ] {
+        placemark_open(
+            out,
+            name,
+            "transit",
+            &format!(
+                "Transit leg {leg}, {length:.1} m long, {:.1} m above the ground; altitudes above mean sea level.",
+                t.agl_m
+            ),
+        );
+        role(out, &format!("transit_{leg}"));
+        line_string(
+            out,
+            "absolute",
+            false,
+            &coordinates(origin, points.iter().copied(), true, control)?,
+        );
+        out.push_str("  </Placemark>\n");
+    }
+    Ok(())
+}
+
+fn role(out: &mut String, role: &str) {
+    let _ = writeln!(
+        out,
+        "    <ExtendedData><Data name=\"role\"><value>{}</value></Data></ExtendedData>",
+        escape(role)
+    );
 }
 
 /// Escape text for XML content and attribute values.

@@ -17,6 +17,10 @@ use crate::terrain::GeoOrigin;
 
 /// MAV_CMD_NAV_WAYPOINT.
 pub const MAV_CMD_NAV_WAYPOINT: u16 = 16;
+/// MAV_CMD_NAV_LAND: the mission with a home ends landing there.
+pub const MAV_CMD_NAV_LAND: u16 = 21;
+/// MAV_CMD_NAV_TAKEOFF: the mission with a home begins with it, over home.
+pub const MAV_CMD_NAV_TAKEOFF: u16 = 22;
 
 /// The altitude frame of mission items.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -106,15 +110,31 @@ pub struct GeoPoint {
     pub alt: f64,
 }
 
+/// A mission item other than a survey waypoint: its MAV_CMD and where.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MissionItem {
+    /// MAV_CMD: [`MAV_CMD_NAV_TAKEOFF`], [`MAV_CMD_NAV_WAYPOINT`] (transit) or
+    /// [`MAV_CMD_NAV_LAND`].
+    pub command: u16,
+    /// Where, altitude in the mission's frame.
+    pub at: GeoPoint,
+}
+
 /// The home position and the waypoints of a mission, in WGS84.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GeoMission {
-    /// On the ground under the first waypoint, altitude AMSL.
+    /// `params.home` on the ground, or else the ground under the first waypoint;
+    /// altitude AMSL.
     pub home: GeoPoint,
-    /// The waypoints, altitudes in `frame`.
+    /// The survey's waypoints, altitudes in `frame`.
     pub waypoints: Vec<GeoPoint>,
     /// The frame of the waypoints' altitudes.
     pub frame: AltitudeFrame,
+    /// Items before the survey's waypoints: with a home, the take-off over it and the
+    /// transit leg's waypoints; empty without.
+    pub before: Vec<MissionItem>,
+    /// Items after them: with a home, the transit leg back and the landing at home.
+    pub after: Vec<MissionItem>,
 }
 
 /// The waypoints of `result` in WGS84, altitudes in `frame`: z in the absolute
@@ -125,7 +145,55 @@ pub fn geo_mission(
     frame: AltitudeFrame,
 ) -> Result<GeoMission, ExportError> {
     let origin = result.origin.as_ref().ok_or(ExportError::NoOrigin)?;
-    geo_mission_at(origin, waypoints, frame)
+    let mut mission = geo_mission_at(origin, waypoints, frame)?;
+    if let Some(t) = &result.transit {
+        with_transit(&mut mission, origin, t);
+    }
+    Ok(mission)
+}
+
+/// Home moved to `params.home`, relative altitudes referred to its ground, and the
+/// take-off, the transit legs' waypoints and the landing around the survey's. The
+/// legs' ends shared with the take-off and the survey are not repeated.
+fn with_transit(mission: &mut GeoMission, origin: &GeoOrigin, t: &crate::plan::TransitReport) {
+    let ground = t.home[2];
+    let reference = match mission.frame {
+        AltitudeFrame::Absolute => 0.0,
+        AltitudeFrame::Relative => ground,
+    };
+    if mission.frame == AltitudeFrame::Relative {
+        let shift = mission.home.alt - ground;
+        for w in &mut mission.waypoints {
+            w.alt += shift;
+        }
+    }
+    let at = |p: [f64; 3]| {
+        let [lon, lat] = origin.to_lon_lat(p[0], p[1]);
+        GeoPoint {
+            lat,
+            lon,
+            alt: p[2] - reference,
+        }
+    };
+    let item = |command, p| MissionItem { command, at: at(p) };
+    let home = [t.home[0], t.home[1], ground];
+    mission.home = GeoPoint {
+        alt: ground,
+        ..at(home)
+    };
+    let over_home = [t.home[0], t.home[1], ground + t.agl_m];
+    let out = t.out_waypoints.iter().skip(1);
+    let out = out.take(t.out_waypoints.len().saturating_sub(2));
+    mission.before = std::iter::once(item(MAV_CMD_NAV_TAKEOFF, over_home))
+        .chain(out.map(|p| item(MAV_CMD_NAV_WAYPOINT, *p)))
+        .collect();
+    mission.after = t
+        .back_waypoints
+        .iter()
+        .skip(1)
+        .map(|p| item(MAV_CMD_NAV_WAYPOINT, *p))
+        .chain(std::iter::once(item(MAV_CMD_NAV_LAND, home)))
+        .collect();
 }
 
 /// [`geo_mission`] for any georeference (a replan, a zigzag-only answer).
@@ -154,5 +222,7 @@ pub fn geo_mission_at(
             .map(|p| at(p, p[2] - reference))
             .collect(),
         frame,
+        before: Vec::new(),
+        after: Vec::new(),
     })
 }

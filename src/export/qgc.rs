@@ -8,7 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::mission::{geo_mission, AltitudeFrame, MissionOptions, MAV_CMD_NAV_WAYPOINT};
+use super::mission::{geo_mission, AltitudeFrame, GeoPoint, MissionOptions, MAV_CMD_NAV_WAYPOINT};
 use super::waypoints::Waypoints;
 use super::ExportError;
 use crate::plan::PlanResult;
@@ -91,7 +91,8 @@ pub struct SimpleItem {
     /// Go on to the next item when reached.
     #[serde(rename = "autoContinue")]
     pub auto_continue: bool,
-    /// MAV_CMD: 16, MAV_CMD_NAV_WAYPOINT.
+    /// MAV_CMD: 16 MAV_CMD_NAV_WAYPOINT; with a home, 22 MAV_CMD_NAV_TAKEOFF first and
+    /// 21 MAV_CMD_NAV_LAND last.
     pub command: u16,
     /// 1-based position in the mission.
     #[serde(rename = "doJumpId")]
@@ -114,6 +115,24 @@ fn qgc_alt_mode(frame: AltitudeFrame) -> u8 {
     }
 }
 
+/// A SimpleItem's params: a waypoint's hold and acceptance radius; 0 for the
+/// take-off's pitch and the landing's abort altitude; yaw unchanged (null).
+fn item_params(command: u16, options: &MissionOptions, w: &GeoPoint) -> [Option<f64>; 7] {
+    let (p1, p2) = match command {
+        MAV_CMD_NAV_WAYPOINT => (options.hold_s, options.acceptance_radius_m),
+        _ => (0.0, 0.0),
+    };
+    [
+        Some(p1),
+        Some(p2),
+        Some(0.0),
+        None,
+        Some(w.lat),
+        Some(w.lon),
+        Some(w.alt),
+    ]
+}
+
 /// The `.plan` file of `result`'s waypoints; serialise it with `serde_json`.
 ///
 /// Fails with [`ExportError::NoOrigin`] without a georeference and
@@ -125,27 +144,21 @@ pub fn qgc_plan(
 ) -> Result<QgcPlan, ExportError> {
     let frame = options.altitude_frame;
     let mission = geo_mission(result, waypoints, frame)?;
-    let items = mission
-        .waypoints
-        .iter()
+    // Take-off and transit first, the survey's waypoints, then transit and landing.
+    let survey = mission.waypoints.iter().map(|w| (MAV_CMD_NAV_WAYPOINT, w));
+    let items = (mission.before.iter().map(|i| (i.command, &i.at)))
+        .chain(survey)
+        .chain(mission.after.iter().map(|i| (i.command, &i.at)))
         .enumerate()
-        .map(|(k, w)| SimpleItem {
+        .map(|(k, (command, w))| SimpleItem {
             amsl_alt_above_terrain: None,
             altitude: w.alt,
             altitude_mode: qgc_alt_mode(frame),
             auto_continue: true,
-            command: MAV_CMD_NAV_WAYPOINT,
+            command,
             do_jump_id: k as u32 + 1,
             frame: frame.mav_frame(),
-            params: [
-                Some(options.hold_s),
-                Some(options.acceptance_radius_m),
-                Some(0.0),
-                None,
-                Some(w.lat),
-                Some(w.lon),
-                Some(w.alt),
-            ],
+            params: item_params(command, options, w),
             item_type: "SimpleItem".into(),
         })
         .collect();

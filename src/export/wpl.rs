@@ -4,7 +4,9 @@
 //! Columns: INDEX, CURRENT_WP, COORD_FRAME, COMMAND, PARAM1…PARAM4, LATITUDE,
 //! LONGITUDE, ALTITUDE, AUTOCONTINUE. Item 0 is home (current 1, frame 0, altitude
 //! AMSL, as Mission Planner writes it); the waypoints follow (command 16) in the
-//! chosen altitude frame.
+//! chosen altitude frame. With `params.home`, item 0 is that home, the take-off over
+//! it (22) and the transit leg's waypoints come before the survey's, and the leg back
+//! and the landing at home (21) after.
 
 use std::fmt::Write;
 
@@ -33,25 +35,51 @@ pub fn wpl(
     let mut out = String::new();
     out.push_str(WPL_HEADER);
     out.push('\n');
-    line(&mut out, 0, true, 0, [0.0; 4], &mission.home);
+    line(
+        &mut out,
+        0,
+        true,
+        0,
+        MAV_CMD_NAV_WAYPOINT,
+        [0.0; 4],
+        &mission.home,
+    );
     let frame = options.altitude_frame.mav_frame();
     // Yaw (param 4) 0, as Mission Planner writes it: ArduPilot ignores the yaw of
     // NAV_WAYPOINT. PX4 would read it as north; the .plan carries null (unchanged).
     let params = [options.hold_s, options.acceptance_radius_m, 0.0, 0.0];
-    for (k, w) in mission.waypoints.iter().enumerate() {
+    // Take-off and transit first, the survey's waypoints, then transit and landing.
+    let survey = mission.waypoints.iter().map(|w| (MAV_CMD_NAV_WAYPOINT, w));
+    let items = (mission.before.iter().map(|i| (i.command, &i.at)))
+        .chain(survey)
+        .chain(mission.after.iter().map(|i| (i.command, &i.at)));
+    for (k, (command, w)) in items.enumerate() {
         if k % super::POLL_EVERY == 0 {
             control.checkpoint().map_err(|_| ExportError::Cancelled)?;
         }
-        line(&mut out, k + 1, false, frame, params, w);
+        let p = if command == MAV_CMD_NAV_WAYPOINT {
+            params
+        } else {
+            [0.0; 4]
+        };
+        line(&mut out, k + 1, false, frame, command, p, w);
     }
     Ok(out)
 }
 
-fn line(out: &mut String, index: usize, current: bool, frame: u8, p: [f64; 4], at: &GeoPoint) {
+fn line(
+    out: &mut String,
+    index: usize,
+    current: bool,
+    frame: u8,
+    command: u16,
+    p: [f64; 4],
+    at: &GeoPoint,
+) {
     // Writing to a String cannot fail.
     let _ = writeln!(
         out,
-        "{index}\t{}\t{frame}\t{MAV_CMD_NAV_WAYPOINT}\t{:.6}\t{:.6}\t{:.6}\t{:.6}\t{:.8}\t{:.8}\t{:.6}\t1",
+        "{index}\t{}\t{frame}\t{command}\t{:.6}\t{:.6}\t{:.6}\t{:.6}\t{:.8}\t{:.8}\t{:.6}\t1",
         u8::from(current),
         p[0],
         p[1],
