@@ -128,7 +128,11 @@ const FM2_BYTES_PER_CELL: usize = 40;
 /// keeps.
 pub fn request_bytes(map: &MapSpec) -> usize {
     let grid = map.elevation_m.as_ref().map_or(0, |e| 8 * e.len())
-        + map.esri_ascii.as_ref().map_or(0, String::len);
+        + map.esri_ascii.as_ref().map_or(0, String::len)
+        + crate::terrain::dem::file_bytes(
+            map.geotiff.as_deref(),
+            map.hgt.as_ref().map(|h| h.data.as_str()),
+        );
     grid + 64 * 1024
 }
 

@@ -132,7 +132,7 @@ pub struct Timings {
 }
 
 /// The grid the plan ran on.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct GridReport {
     /// Cells along x.
     pub width: usize,
@@ -148,6 +148,10 @@ pub struct GridReport {
     /// bilinearly from the map over the corridor's box when the band spacing and the
     /// corridor need smaller cells (`cell_size_m` over an odd whole number).
     pub planning_cell_size_m: f64,
+    /// The DEM file the map was resampled from (`map.geotiff`, `map.hgt`): its CRS,
+    /// the pixels read, NoData met, and the heights' vertical datum (orthometric).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dem: Option<crate::terrain::dem::DemInfo>,
 }
 
 /// The zigzag and DE part of a plan (the answer of `/v1/zigzag`).
@@ -250,6 +254,7 @@ pub fn grid_report(map: &Map, refine: usize) -> GridReport {
         cell_size_m: map.cell_size(),
         datum_m: map.datum(),
         planning_cell_size_m: map.cell_size() / refine.max(1) as f64,
+        dem: map.dem().cloned(),
     }
 }
 

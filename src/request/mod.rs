@@ -25,7 +25,7 @@ pub use limits::{Limits, MAX_HEIGHT_M};
 pub use obstacles::{check_obstacles, ObstacleSpec};
 pub use params::Params;
 pub use read::{check_declared_sizes, from_json, read_request, ReadError};
-pub use wire::{object, AreaSpec, DeSpec, MapSpec, ParamsSpec, PlanRequest};
+pub use wire::{object, AreaSpec, DeSpec, HgtCorner, HgtSpec, MapSpec, ParamsSpec, PlanRequest};
 
 /// One invalid value: where it is in the request and what is wrong with it.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
@@ -82,10 +82,19 @@ impl PlanRequest {
     /// Check every value and build the map: all errors found, each with its pointer.
     pub fn parse(&self, limits: &Limits) -> Result<Mission, InvalidRequest> {
         let mut errors = Vec::new();
-        let map = map::parse_map(&self.map, limits, &mut errors);
+        let hint = map::AreaHint {
+            area: &self.area,
+            band_spacing_m: self.params.band_spacing_m,
+        };
+        let map = map::parse_map(&self.map, Some(hint), limits, &mut errors);
+        // A DEM file's map sets its own origin when the request gives none.
+        let origin = self
+            .map
+            .origin
+            .or_else(|| map.as_ref().and_then(|m| m.origin().copied()));
         let area = area::parse_area(
             &self.area,
-            self.map.origin.as_ref(),
+            origin.as_ref(),
             limits.max_vertices,
             &mut errors,
         );

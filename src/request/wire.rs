@@ -2,7 +2,10 @@
 //! values are all unchecked; [`PlanRequest::parse`](super::PlanRequest::parse) turns
 //! them into a [`Mission`](super::Mission).
 
+mod dem;
 mod schema;
+
+pub use dem::{HgtCorner, HgtSpec};
 
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
@@ -58,6 +61,22 @@ pub struct MapSpec {
     /// A DEM as the text of an ESRI ASCII grid (cell size in metres) instead of a grid.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub esri_ascii: Option<String>,
+    /// A DEM as the base64 of a GeoTIFF file (EPSG:4326 or a UTM zone), resampled into
+    /// the local frame at `origin` (default: the south-west corner of the area's
+    /// bounding box grown by `margin_m`) at `cell_size_m` (default D/8).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub geotiff: Option<String>,
+    /// A DEM as an SRTM `.hgt` tile (base64, with its name or corner), resampled as `geotiff` is.
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "object::optional_object"
+    )]
+    pub hgt: Option<HgtSpec>,
+    /// With `geotiff` or `hgt`: ground kept around the area's bounding box (m; default
+    /// 2·D plus two cells, room for the turns and the corridor).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub margin_m: Option<f64>,
     /// WGS84 position of the south-west corner (x = 0, y = 0); needed for GeoJSON and missions.
     #[serde(
         default,

@@ -64,6 +64,8 @@ pub struct Map {
     terrain_layers: Vec<u32>,
     obstacles: Vec<Obstacle>,
     origin: Option<GeoOrigin>,
+    /// Where the ground came from, when from a DEM file.
+    dem: Option<Box<super::dem::DemInfo>>,
 }
 
 impl Map {
@@ -110,6 +112,7 @@ impl Map {
             terrain_layers: Vec::new(),
             obstacles: Vec::new(),
             origin: None,
+            dem: None,
         };
         map.terrain_layers = map.terrain_blocking();
         map.blocked_layers = map.terrain_layers.clone();
@@ -120,6 +123,17 @@ impl Map {
     pub fn with_origin(mut self, origin: Option<GeoOrigin>) -> Self {
         self.origin = origin;
         self
+    }
+
+    /// Record the DEM file the ground was resampled from.
+    pub fn with_dem(mut self, dem: Option<super::dem::DemInfo>) -> Self {
+        self.dem = dem.map(Box::new);
+        self
+    }
+
+    /// The DEM file the ground was resampled from, if any.
+    pub fn dem(&self) -> Option<&super::dem::DemInfo> {
+        self.dem.as_deref()
     }
 
     /// Cells along x.

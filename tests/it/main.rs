@@ -7,6 +7,7 @@ mod cancel;
 mod cli;
 mod corpus;
 mod de_sweep;
+mod dem;
 mod dockerfile;
 mod exports;
 mod fixtures;

@@ -55,5 +55,7 @@ pub(super) fn grid<'a>(
         cell_size_m: cell_size_m?,
         datum_m: spec.datum_m.unwrap_or(0.0),
         ground: Ground::Heights(Cow::Borrowed(heights)),
+        origin: None,
+        dem: None,
     })
 }

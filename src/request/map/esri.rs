@@ -78,5 +78,7 @@ pub(super) fn grid(
         cell_size_m: cell,
         datum_m: datum,
         ground: Ground::Heights(Cow::Owned(file.values)),
+        origin: None,
+        dem: None,
     })
 }

@@ -1,15 +1,19 @@
 //! The map: one function per source of terrain (an elevation array, the synthetic
-//! generator, an ESRI ASCII grid), each giving the [`Grid`] it describes, and one
+//! generator, an ESRI ASCII grid, a GeoTIFF or SRTM tile), each giving the [`Grid`] it describes, and one
 //! shared tail that checks the grid's sizes, builds the [`Map`] and blocks the
 //! obstacles.
 
+mod dem;
 mod elevation;
 mod esri;
 mod synthetic;
 
 use std::borrow::Cow;
 
+use crate::terrain::dem::DemInfo;
 use crate::terrain::{synthetic_elevation, GeoOrigin, Map, MapError, SyntheticTerrain};
+
+pub use dem::AreaHint;
 
 use super::limits::{Limits, MAX_HEIGHT_M, MIN_CELLS_PER_AXIS};
 use super::obstacles::check_obstacles;
@@ -24,15 +28,24 @@ enum Source<'a> {
     Synthetic(&'a SyntheticTerrain),
     /// `esri_ascii`.
     EsriAscii(&'a str),
+    /// `geotiff` or `hgt`.
+    Dem(dem::DemFile<'a>),
 }
 
 impl<'a> Source<'a> {
     /// The map's one source; `None` when it gives none or several.
     fn of(spec: &'a MapSpec) -> Option<Self> {
-        match (&spec.elevation_m, &spec.synthetic, &spec.esri_ascii) {
-            (Some(heights), None, None) => Some(Self::Elevation(heights)),
-            (None, Some(terrain), None) => Some(Self::Synthetic(terrain)),
-            (None, None, Some(text)) => Some(Self::EsriAscii(text)),
+        let dem = match (&spec.geotiff, &spec.hgt) {
+            (None, None) => None,
+            (Some(text), None) => Some(dem::DemFile::GeoTiff(text)),
+            (None, Some(hgt)) => Some(dem::DemFile::Hgt(hgt)),
+            _ => return None,
+        };
+        match (&spec.elevation_m, &spec.synthetic, &spec.esri_ascii, dem) {
+            (Some(heights), None, None, None) => Some(Self::Elevation(heights)),
+            (None, Some(terrain), None, None) => Some(Self::Synthetic(terrain)),
+            (None, None, Some(text), None) => Some(Self::EsriAscii(text)),
+            (None, None, None, Some(file)) => Some(Self::Dem(file)),
             _ => None,
         }
     }
@@ -48,6 +61,10 @@ struct Grid<'a> {
     cell_size_m: f64,
     datum_m: f64,
     ground: Ground<'a>,
+    /// The georeference the source sets (a DEM's frame); `None`: the request's.
+    origin: Option<GeoOrigin>,
+    /// Where a DEM file's ground came from.
+    dem: Option<DemInfo>,
 }
 
 /// The ground heights of a grid: given, or generated once the sizes are known to fit.
@@ -66,7 +83,7 @@ impl MapSpec {
     /// [`PlanRequest::parse`]: super::PlanRequest::parse
     pub fn parse(&self, limits: &Limits) -> Result<Map, InvalidRequest> {
         let mut errors = Vec::new();
-        match parse_map(self, limits, &mut errors) {
+        match parse_map(self, None, limits, &mut errors) {
             Some(map) if errors.is_empty() => Ok(map),
             _ if errors.is_empty() => Err(InvalidRequest(vec![FieldError::new(
                 "/map",
@@ -78,8 +95,10 @@ impl MapSpec {
 }
 
 /// The request's map with its obstacles blocked; every error is pushed to `errors`.
+/// A DEM file is placed and cropped by `hint` (the request's area), or read whole.
 pub(super) fn parse_map(
     spec: &MapSpec,
+    hint: Option<AreaHint<'_>>,
     limits: &Limits,
     errors: &mut Vec<FieldError>,
 ) -> Option<Map> {
@@ -88,7 +107,7 @@ pub(super) fn parse_map(
     if source.is_none() {
         errors.push(FieldError::new(
             "/map",
-            "give exactly one of elevation_m (with width, height, layers, cell_size_m), synthetic, or esri_ascii",
+            "give exactly one of elevation_m (with width, height, layers, cell_size_m), synthetic, esri_ascii, geotiff or hgt",
         ));
     }
     check_placement(spec, errors);
@@ -96,6 +115,7 @@ pub(super) fn parse_map(
         Source::Elevation(heights) => elevation::grid(spec, heights, errors),
         Source::Synthetic(terrain) => synthetic::grid(spec, terrain, errors),
         Source::EsriAscii(text) => esri::grid(spec, text, limits, errors),
+        Source::Dem(file) => dem::grid(spec, file, hint, limits, errors),
     });
     let fits = grid
         .as_ref()
@@ -144,7 +164,7 @@ fn build(grid: Grid<'_>, origin: Option<GeoOrigin>, errors: &mut Vec<FieldError>
         elevation,
     );
     match built {
-        Ok(map) => Some(map.with_origin(origin)),
+        Ok(map) => Some(map.with_origin(grid.origin.or(origin)).with_dem(grid.dem)),
         Err(e) => {
             let pointer = match &e {
                 MapError::ElevationCount { .. } => "/map/elevation_m".to_string(),

@@ -45,5 +45,7 @@ pub(super) fn grid<'a>(
         cell_size_m: terrain.cell_size_m,
         datum_m: spec.datum_m.unwrap_or(0.0),
         ground: Ground::Synthetic(terrain),
+        origin: None,
+        dem: None,
     })
 }
