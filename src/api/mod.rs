@@ -11,6 +11,7 @@
 //! ```
 
 pub mod auth;
+pub mod cameras;
 pub mod conn;
 pub mod error;
 pub mod extract;
@@ -113,6 +114,7 @@ fn v1_routes() -> OpenApiRouter<AppState> {
         .routes(routes!(plans::post_zigzag))
         .routes(routes!(replan::post_replan))
         .routes(routes!(meta::example))
+        .routes(routes!(cameras::cameras))
         .routes(routes!(terrain::post_terrain))
 }
 

@@ -278,6 +278,9 @@ mod tests {
             waypoint_tolerance_m: 0.25,
             refine: 1,
             max_climb_deg: None,
+            speed_mps: None,
+            survey: None,
+            max_mission_items: None,
         };
         let mission = Mission { map, area, params };
         let limits = Limits {

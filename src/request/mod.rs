@@ -6,6 +6,7 @@
 //! line can print the field. A request's errors are reported all at once.
 
 mod area;
+pub mod camera;
 pub mod limits;
 mod map;
 mod non_finite;
@@ -13,6 +14,7 @@ mod obstacles;
 mod params;
 mod read;
 mod ring;
+mod survey;
 mod wire;
 
 use serde::{Deserialize, Serialize};
@@ -25,7 +27,9 @@ pub use limits::{Limits, MAX_HEIGHT_M};
 pub use obstacles::{check_obstacles, ObstacleSpec};
 pub use params::Params;
 pub use read::{check_declared_sizes, from_json, read_request, ReadError};
-pub use wire::{object, AreaSpec, DeSpec, MapSpec, ParamsSpec, PlanRequest};
+pub use wire::{
+    object, AreaSpec, CameraFields, CameraSpec, DeSpec, MapSpec, ParamsSpec, PlanRequest,
+};
 
 /// One invalid value: where it is in the request and what is wrong with it.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
@@ -93,6 +97,7 @@ impl PlanRequest {
         if let (Some(map), Some(area)) = (&map, &area) {
             self.check_fit(map, area, params.as_ref(), &mut errors);
         }
+        survey::repoint(&mut errors, &self.params);
         match (map, area, params) {
             (Some(map), Some(area), Some(params)) if errors.is_empty() => {
                 Ok(Mission { map, area, params })

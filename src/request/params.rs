@@ -38,6 +38,12 @@ pub struct Params {
     pub refine: usize,
     /// Steepest climb or descent of the path (degrees), when bounded.
     pub max_climb_deg: Option<f64>,
+    /// Ground speed (m/s), when given.
+    pub speed_mps: Option<f64>,
+    /// The survey camera and what it gives, when a camera is given.
+    pub survey: Option<super::camera::Survey>,
+    /// Most items of a mission file, when bounded.
+    pub max_mission_items: Option<usize>,
 }
 
 /// The request's settings, checked: every error pushed to `errors`. Without a
@@ -50,6 +56,9 @@ pub(super) fn parse_params(
     errors: &mut Vec<FieldError>,
 ) -> Option<Params> {
     let before = errors.len();
+    let survey = super::survey::parse_survey(spec, map, errors);
+    let speed_mps = super::survey::speed(spec.speed_mps, errors);
+    let max_mission_items = super::survey::max_items(spec.max_mission_items, errors);
     let mut positive = |v: Option<f64>, default: f64, name: &str| -> f64 {
         let v = v.unwrap_or(default);
         if !(v.is_finite() && v > 0.0) {
@@ -61,12 +70,12 @@ pub(super) fn parse_params(
         v
     };
     let d = positive(
-        spec.band_spacing_m,
+        spec.band_spacing_m.or(survey.band_spacing_m),
         DEFAULT_BAND_SPACING_M,
         "band_spacing_m",
     );
     let level = positive(
-        spec.flight_level_m,
+        spec.flight_level_m.or(survey.flight_level_m),
         DEFAULT_FLIGHT_LEVEL_M,
         "flight_level_m",
     );
@@ -116,6 +125,9 @@ pub(super) fn parse_params(
         waypoint_tolerance_m: waypoint_tolerance_m?,
         refine,
         max_climb_deg,
+        speed_mps,
+        survey: survey.survey,
+        max_mission_items,
     })
 }
 

@@ -2,7 +2,10 @@
 //! values are all unchecked; [`PlanRequest::parse`](super::PlanRequest::parse) turns
 //! them into a [`Mission`](super::Mission).
 
+mod camera;
 mod schema;
+
+pub use camera::{CameraFields, CameraSpec};
 
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
@@ -136,6 +139,37 @@ pub struct ParamsSpec {
     /// only ever raised to meet it; `flight_level.max_climb_deg` reports the steepest.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_climb_deg: Option<f64>,
+    /// Ground speed over the bands (m/s, in (0, 100]); with a camera, a speed whose
+    /// photo interval is below the camera's shortest is warned of in `survey.warnings`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed_mps: Option<f64>,
+    /// The survey camera: a built-in name or its figures. With it the band spacing
+    /// and the distance between photos follow from `gsd_cm` or `flight_level_m`
+    /// (give one) and the overlaps, and the result and missions carry the photos.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub camera: Option<CameraSpec>,
+    /// Ground sampling distance (cm/px), with a camera: sets the flight level.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gsd_cm: Option<f64>,
+    /// Overlap of neighbouring bands' photos, in [0, 0.95) (default 0.7); with a camera.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub side_overlap: Option<f64>,
+    /// Overlap of consecutive photos, in [0, 0.95) (default 0.7); with a camera.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub front_overlap: Option<f64>,
+    /// Keep the camera triggering through the turns between bands (default false:
+    /// on at each band's entry, off at its exit); with a camera.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trigger_in_turns: Option<bool>,
+    /// Stop at each photo position and capture one image (multirotors) instead of
+    /// triggering by distance (default false); with a camera.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hover_and_capture: Option<bool>,
+    /// Most items a mission file may hold (waypoints and camera commands; home
+    /// not counted): waypoints are simplified further until the mission fits, and
+    /// `waypoints.tolerance_m` reports the tolerance that made it fit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_mission_items: Option<u64>,
 }
 
 /// Differential Evolution settings (all optional; defaults are the paper's).

@@ -112,6 +112,15 @@ fn esri_grid(ncols: &str, nrows: &str, rest: &str) -> Body {
     ))
 }
 
+/// The base request with `params` replaced by `params` (with the base's DE).
+fn survey(params: Value) -> Body {
+    with(|v| {
+        let mut p = params;
+        p["de"] = v["params"]["de"].clone();
+        v["params"] = p;
+    })
+}
+
 fn polygon(points: Value) -> Body {
     with(|v| v["area"]["polygon"] = points)
 }
@@ -650,6 +659,90 @@ fn cases() -> Vec<Case> {
                 v.as_object_mut().unwrap().remove("area");
             }),
             "/area",
+        ),
+        // The survey camera (issue 16).
+        invalid(
+            "an unknown camera",
+            survey(json!({"camera": "Hasselblad X1D", "gsd_cm": 2})),
+            "/params/camera",
+        )
+        .saying("known: Sony a6000 16mm"),
+        invalid(
+            "a camera with a zero sensor width",
+            survey(
+                json!({"camera": {"sensor_width_mm": 0, "sensor_height_mm": 15.6,
+                "image_width_px": 6000, "image_height_px": 4000, "focal_length_mm": 16}, "gsd_cm": 1}),
+            ),
+            "/params/camera/sensor_width_mm",
+        ),
+        invalid(
+            "a camera with a negative focal length",
+            survey(
+                json!({"camera": {"sensor_width_mm": 23.5, "sensor_height_mm": 15.6,
+                "image_width_px": 6000, "image_height_px": 4000, "focal_length_mm": -16}, "gsd_cm": 1}),
+            ),
+            "/params/camera/focal_length_mm",
+        ),
+        invalid(
+            "a camera with no image height",
+            survey(
+                json!({"camera": {"sensor_width_mm": 23.5, "sensor_height_mm": 15.6,
+                "image_width_px": 6000, "focal_length_mm": 16}, "gsd_cm": 1}),
+            ),
+            "/params/camera/image_height_px",
+        ),
+        invalid(
+            "a camera as a number",
+            survey(json!({"camera": 6000, "gsd_cm": 1})),
+            "/params/camera",
+        ),
+        invalid(
+            "a side overlap of 0.95",
+            survey(json!({"camera": "Sony a6000 16mm", "gsd_cm": 1, "side_overlap": 0.95})),
+            "/params/side_overlap",
+        ),
+        invalid(
+            "a negative front overlap",
+            survey(json!({"camera": "Sony a6000 16mm", "gsd_cm": 1, "front_overlap": -0.1})),
+            "/params/front_overlap",
+        ),
+        invalid(
+            "a band spacing with a camera",
+            survey(json!({"camera": "Sony a6000 16mm", "gsd_cm": 1, "band_spacing_m": 50})),
+            "/params/band_spacing_m",
+        )
+        .saying("drop band_spacing_m"),
+        invalid(
+            "a GSD and a flight level both",
+            survey(json!({"camera": "Sony a6000 16mm", "gsd_cm": 1, "flight_level_m": 40})),
+            "/params/gsd_cm",
+        ),
+        invalid(
+            "a GSD above the grid",
+            survey(json!({"camera": "Sony a6000 16mm", "gsd_cm": 3})),
+            "/params/gsd_cm",
+        )
+        .saying("top of the grid"),
+        invalid(
+            "a GSD under the terrain's clearance",
+            survey(json!({"camera": "Sony a6000 16mm", "gsd_cm": 0.1})),
+            "/params/gsd_cm",
+        )
+        .saying("cannot fly that low"),
+        invalid(
+            "an overlap without a camera",
+            with(|v| v["params"]["side_overlap"] = json!(0.6)),
+            "/params/side_overlap",
+        ),
+        invalid(
+            "a zero speed",
+            with(|v| v["params"]["speed_mps"] = json!(0)),
+            "/params/speed_mps",
+        ),
+        invalid(
+            "no mission items",
+            with(|v| v["params"]["max_mission_items"] = json!(0)),
+            "/params/max_mission_items",
         ),
         invalid("null body", Body::Text("null".into()), ""),
         invalid("an array body", Body::Text("[1, 2, 3]".into()), ""),
