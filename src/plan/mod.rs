@@ -309,6 +309,9 @@ mod tests {
             max_climb_deg: None,
             home: None,
             transit_agl_m: 5.0,
+            speed_mps: None,
+            survey: None,
+            max_mission_items: None,
         };
         let mission = Mission { map, area, params };
         let limits = Limits {
