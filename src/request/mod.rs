@@ -6,8 +6,8 @@
 //! line can print the field. A request's errors are reported all at once.
 
 mod area;
-mod home;
 pub mod camera;
+mod home;
 pub mod limits;
 mod map;
 mod non_finite;
