@@ -513,6 +513,65 @@ fn cases() -> Vec<Case> {
             "/params/max_climb_deg",
         )
         .saying("must be in (0, 90) degrees from the horizontal, got 90"),
+        // The home and the transit height.
+        invalid(
+            "home outside the map",
+            with(|v| v["params"]["home"] = json!([250, 20])),
+            "/params/home",
+        )
+        .saying("lies outside the map"),
+        invalid(
+            "home in lon/lat without map.origin",
+            with(|v| v["params"]["home"] = json!({"lon": -3.76, "lat": 40.33})),
+            "/params/home",
+        )
+        .saying("needs map.origin"),
+        invalid(
+            "home in an obstacle",
+            with(|v| {
+                v["map"]["obstacles"] =
+                    json!([{"polygon": [[0, 0], [30, 0], [30, 30], [0, 30]], "top_m": 60}]);
+                v["params"]["home"] = json!([15, 15]);
+            }),
+            "/params/home",
+        )
+        .saying("obstacle"),
+        invalid(
+            "home of one number",
+            with(|v| v["params"]["home"] = json!([15])),
+            "/params/home",
+        ),
+        invalid(
+            "home with an unknown key",
+            with(|v| v["params"]["home"] = json!({"x": 15, "y": 15})),
+            "/params/home",
+        ),
+        invalid(
+            "home at latitude 95",
+            with(|v| {
+                v["map"]["origin"] = json!({"lat": 40.0, "lon": -3.0});
+                v["params"]["home"] = json!({"lon": -3.0, "lat": 95});
+            }),
+            "/params/home",
+        )
+        .saying("lat in ±90"),
+        invalid(
+            "transit height of zero",
+            with(|v| v["params"]["transit_agl_m"] = json!(0)),
+            "/params/transit_agl_m",
+        )
+        .saying("must be a positive finite number"),
+        invalid(
+            "transit height over the top of the grid",
+            with(|v| v["params"]["transit_agl_m"] = json!(95)),
+            "/params/transit_agl_m",
+        )
+        .saying("reaches the top of the grid"),
+        invalid(
+            "transit height as NaN",
+            with_literal(|v| v["params"]["transit_agl_m"] = json!("@@"), "NaN"),
+            "/params/transit_agl_m",
+        ),
         invalid(
             "corridor radius of D/2",
             with(|v| v["params"]["corridor_radius_m"] = json!(25)),

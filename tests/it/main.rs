@@ -11,6 +11,7 @@ mod dockerfile;
 mod exports;
 mod fixtures;
 mod fuzz;
+mod home;
 mod hostile;
 mod optimum;
 mod planner;
