@@ -471,9 +471,9 @@ fn a_transit_leg_over_the_fm2_cell_limit_is_refused_naming_the_limit() {
         max_fm2_cells: survey + 1,
         ..Limits::default()
     };
-    let e = plan_request(&req, &limits, &Control::new())
-        .err()
-        .expect("refused");
+    let Err(e) = plan_request(&req, &limits, &Control::new()) else {
+        panic!("planned over the limit");
+    };
     let PlanError::Infeasible(why @ Infeasible::Transit { .. }) = &e else {
         panic!("{e}");
     };
