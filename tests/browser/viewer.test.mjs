@@ -227,6 +227,8 @@ async function main() {
     // Draw a new area with the mouse and plan it: the service plans what was drawn.
     await page.fill('#f-band', '80');
     await page.click('#draw-area');
+    // The settings can make the page taller than the window: bring the map back up.
+    await page.evaluate(() => window.scrollTo(0, 0));
     const map = await page.locator('#map-wrap').boundingBox();
     for (const [fx, fy] of [[0.3, 0.3], [0.72, 0.28], [0.7, 0.72], [0.32, 0.68]]) {
       await page.mouse.click(map.x + map.width * fx, map.y + map.height * fy);
@@ -242,6 +244,33 @@ async function main() {
     const same = drawnResult.area.length === 4 && drawnResult.area.every((p, i) => Math.abs(p[0] - drawn[i][0]) < 0.06 && Math.abs(p[1] - drawn[i][1]) < 0.06);
     check(same, 'the planned area is the drawn one', JSON.stringify(drawnResult.area));
     check(problems.length === 0, 'drawing and planning leave the console clean', problems.join('; '));
+
+    // A home: the transit legs are drawn on their own layer, dashed magenta, and
+    // the summary gives the mission's length as the API does.
+    const magenta = [214, 58, 214];
+    const before = await countPixels(page, 'map-transit', magenta, 60);
+    check(before.drawn === 0, 'without a home no transit is drawn', `${before.drawn} pixels`);
+    await page.fill('#f-home-x', '100');
+    await page.fill('#f-home-y', '100');
+    await page.fill('#f-transit', '15');
+    await page.click('#plan');
+    await page.waitForFunction(() => ['done', 'error'].includes(document.body.dataset.state), null, { timeout: 45_000 });
+    check(await page.evaluate(() => document.body.dataset.state) === 'done', 'a mission with a home is planned', await page.textContent('#status'));
+    const homeJob = await page.evaluate(() => document.body.dataset.jobId);
+    const homeResult = await (await fetch(`${base}/v1/jobs/${homeJob}/result`)).json();
+    const t = homeResult.transit;
+    check(t && t.home[0] === 100 && t.home[1] === 100 && t.agl_m === 15, 'the API planned the home and transit height given', JSON.stringify(t && t.home));
+    const transit = await countPixels(page, 'map-transit', magenta, 60);
+    check(transit.near > 150, 'the transit legs are drawn in magenta', `${transit.near} magenta pixels`);
+    // Dashed: along the legs, magenta and gaps (the dark casing) alternate.
+    check(transit.drawn > 1.3 * transit.near, 'the transit is dashed on a dark casing', `${transit.near} of ${transit.drawn} pixels`);
+    const homeSummary = await page.textContent('#summary');
+    check(homeSummary.includes(homeResult.mission_length_m.toFixed(1)) && homeSummary.includes(t.out_m.toFixed(1)),
+      'the summary shows the transit and the mission length', homeSummary.slice(-120));
+    const first = homeResult.path[0];
+    check(t.out[t.out.length - 1].every((v, i) => v === first[i]), 'the leg out ends where the survey path starts');
+    await page.screenshot({ path: join(out, 'viewer-home.png'), fullPage: true });
+    check(problems.length === 0, 'a home mission leaves the console clean', problems.join('; '));
   } finally {
     if (context) await context.close().catch(() => {});
     rmSync(profile, { recursive: true, force: true });

@@ -77,6 +77,8 @@
     ['/params/de/cr', 'DE crossover CR', 'f-cr'],
     ['/params/de/seed', 'DE seed', 'f-seed'],
     ['/params/de', 'DE settings', 'f-pop'],
+    ['/params/home', 'Home', 'f-home-x'],
+    ['/params/transit_agl_m', 'Transit height', 'f-transit'],
     ['/params/angle_range_deg', 'Angle range', null],
     ['/params/waypoint_tolerance_m', 'Waypoint tolerance', null],
     ['/params', 'Settings', null],
@@ -241,6 +243,13 @@
       }
     }
     if (req.params.de && Object.keys(req.params.de).length === 0) delete req.params.de;
+    // The home's two fields make [x, y]; a {lon, lat} home loaded with the request stays.
+    const home = req.params.home;
+    if (home && !('lon' in home)) {
+      if (home[0] != null && home[1] != null) req.params.home = [home[0], home[1]];
+      else if (home[0] != null || home[1] != null) bad.push({ pointer: '/params/home', message: 'needs both x and y' });
+      else delete req.params.home;
+    }
     if (bad.length) throw new Problem({ title: 'Check the settings', errors: bad });
     return req;
   }
@@ -430,7 +439,10 @@
       ['Covered', `${fmt(r.coverage.covered_fraction * 100, 1)} %`],
       ['Zigzag outside area', `${fmt(r.coverage.zigzag_outside_m, 0)} m`],
       ['Planning time', `${fmt(r.timings_ms.total, 0)} ms`],
-    ]));
+    ].concat(r.transit ? [
+      ['Transit out / back', `${fmt(r.transit.out_m, 1)} / ${fmt(r.transit.back_m, 1)} m`],
+      ['Mission length', `${fmt(r.mission_length_m, 1)} m`],
+    ] : [])));
     for (const row of document.querySelectorAll('#de-table tbody tr')) {
       const stat = r.de[row.dataset.row];
       for (const td of row.querySelectorAll('td')) {
@@ -561,7 +573,7 @@
 
   // ---------------------------------------------------------------- map drawing
 
-  const layers = ['map-terrain', 'map-plan', 'map-path', 'map-ui'];
+  const layers = ['map-terrain', 'map-plan', 'map-path', 'map-transit', 'map-ui'];
 
   /** Size the map to the terrain's aspect and every canvas to its pixels. */
   function layout() {
@@ -649,8 +661,37 @@
     if (!state.view) return;
     drawPlan();
     drawPath();
+    drawTransit();
     drawUi();
     drawProfile();
+  }
+
+  /** With a home: both transit legs dashed in magenta on a dark casing, home a diamond. */
+  const TRANSIT = '#d63ad6';
+  function drawTransit() {
+    const ctx = context('map-transit');
+    const r = state.result;
+    const t = r && !state.stale && r.transit;
+    if (!t) return;
+    ctx.lineJoin = 'round';
+    ctx.lineCap = 'butt';
+    for (const leg of [t.out, t.back]) {
+      polyline(ctx, leg, false);
+      ctx.setLineDash([]);
+      ctx.strokeStyle = 'rgba(17, 17, 17, 0.6)';
+      ctx.lineWidth = 4.5;
+      ctx.stroke();
+      ctx.setLineDash([8, 5]);
+      ctx.strokeStyle = TRANSIT;
+      ctx.lineWidth = 2.6;
+      ctx.stroke();
+    }
+    ctx.setLineDash([]);
+    const [hx, hy] = toScreen(t.home);
+    ctx.fillStyle = TRANSIT; ctx.strokeStyle = '#111'; ctx.lineWidth = 2;
+    ctx.beginPath();
+    ctx.moveTo(hx, hy - 8); ctx.lineTo(hx + 8, hy); ctx.lineTo(hx, hy + 8); ctx.lineTo(hx - 8, hy); ctx.closePath();
+    ctx.fill(); ctx.stroke();
   }
 
   function polyline(ctx, pts, close) {
