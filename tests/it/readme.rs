@@ -288,3 +288,39 @@ fn thousands(n: u64) -> String {
     }
     out
 }
+
+#[test]
+fn the_readme_home_mission_command_plans_what_it_shows() {
+    let readme = readme();
+    let heading = "## Take-off and return";
+    let found = commands(&readme, heading);
+    let [command] = found.as_slice() else {
+        panic!("expected one command, found {found:?}");
+    };
+    assert!(command.contains("examples/paper_home.json"), "{command}");
+    let out = Command::new("sh")
+        .args(["-c", &with_built_binary(command)])
+        .current_dir(root())
+        .stderr(Stdio::null())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "`{command}`: {}", out.status);
+    let result: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let shown = section(&readme, heading);
+    let transit = &result["transit"];
+    for (name, v) in [
+        ("alpha_deg", &result["alpha_deg"]),
+        ("cost_m", &result["cost_m"]),
+        ("path_length_m", &result["path_length_m"]),
+        ("mission_length_m", &result["mission_length_m"]),
+        ("out_m", &transit["out_m"]),
+        ("back_m", &transit["back_m"]),
+        ("estimate_m", &transit["estimate_m"]),
+        ("fm2_cells", &transit["fm2_cells"]),
+    ] {
+        assert!(
+            shown.contains(&format!("\"{name}\": {v}")),
+            "the README shows {name} {v}"
+        );
+    }
+}
