@@ -1,6 +1,7 @@
 //! QGroundControl's `.plan` file (JSON, `fileType` "Plan", version 1), laid out as
 //! QGroundControl writes it: the mission of SimpleItem waypoints, and empty geofence
-//! and rally point sections.
+//! and rally point sections. With `params.home` the items begin with a take-off over
+//! home and the leg out, and end with the leg back and a landing at home.
 //!
 //! Field names and key order follow QGroundControl's own files (it writes keys in
 //! alphabetical order); `AltitudeMode` and `globalPlanAltitudeMode` take its AltMode

@@ -37,7 +37,9 @@ pub struct AngleSearch {
 }
 
 /// DE, then the scan of Ct over `p.angle_range_deg` on `polygon` at band spacing
-/// `p.band_spacing_m`: the least Ct of the two is reported.
+/// `p.band_spacing_m`: the least Ct of the two is reported. With `p.home` the
+/// objective is the whole mission instead ([`coverage::mission_estimate`]: the best
+/// of the zigzag's four flight orders, Ct plus both legs in the plane).
 ///
 /// The scan's answer does not depend on the seed. If DE's best is lower (the scan
 /// missed a basin narrower than its grid), DE's point is refined within one grid step

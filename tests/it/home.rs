@@ -16,7 +16,7 @@ use fm2cover::export::mission::{AltitudeFrame, MissionOptions};
 use fm2cover::export::plan_geojson;
 use fm2cover::export::qgc::qgc_plan;
 use fm2cover::export::wpl::wpl;
-use fm2cover::plan::{plan_request, Infeasible, PlanError, PlanResult};
+use fm2cover::plan::{plan_request, zigzag_request, Infeasible, PlanError, PlanResult};
 use fm2cover::request::{Limits, PlanRequest};
 use fm2cover::terrain::Map;
 
@@ -485,4 +485,15 @@ fn a_transit_leg_over_the_fm2_cell_limit_is_refused_naming_the_limit() {
         "{}",
         f.message
     );
+}
+
+#[test]
+fn the_zigzag_answer_with_a_home_flies_the_plans_angle_and_order() {
+    let (req, r, _) = home_mission();
+    let z = zigzag_request(req, &Limits::default(), &Control::new()).unwrap();
+    let t = r.transit.as_ref().unwrap();
+    assert_eq!((z.alpha_deg, z.cost_m), (r.alpha_deg, r.cost_m));
+    assert_eq!(z.flight_order, Some(t.order));
+    assert_eq!(z.mission_estimate_m, Some(t.estimate_m));
+    assert_eq!(z.zigzag, r.zigzag);
 }

@@ -451,7 +451,8 @@
         td.textContent = fmt(v, 2);
       }
     }
-    $('de-note').textContent = `${r.de.evaluations} evaluations: population ${r.de.population} × ${r.de.generations} generations, seed ${r.de.seed}.`;
+    $('de-note').textContent = `${r.de.evaluations} evaluations: population ${r.de.population} × ${r.de.generations} generations, seed ${r.de.seed}.`
+      + (r.transit ? ' With a home, the costs are of the whole mission: Ct plus both transit legs in the plane.' : '');
     setDownloads(r);
     draw();
   }
