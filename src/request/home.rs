@@ -65,7 +65,9 @@ pub(super) fn parse_home(
             let Some(origin) = origin else {
                 return fail("a home in lon/lat needs map.origin".into());
             };
-            origin.to_local(*lon, *lat)
+            // + 0.0: the origin itself comes back as −0.0 along an axis.
+            let [x, y] = origin.to_local(*lon, *lat);
+            [x + 0.0, y + 0.0]
         }
     };
     let map = map?;
