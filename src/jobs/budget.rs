@@ -159,12 +159,16 @@ pub fn replan_bytes(map: &MapSpec) -> usize {
 }
 
 /// Bytes a finished job's result holds: its path (3 numbers a point), zigzag, area
-/// and waypoints (2 or 3 numbers a point), and a few kilobytes of reports.
+/// and waypoints (2 or 3 numbers a point), the transit legs with a home, and a few
+/// kilobytes of reports.
 pub fn result_bytes(result: &PlanResult) -> usize {
     24 * result.path.len()
         + 16 * (result.zigzag.len() + result.area.len())
         + 64 * result.bands.len()
         + 32 * result.waypoints.points.len()
+        + result.transit.as_ref().map_or(0, |t| {
+            24 * (t.out.len() + t.back.len() + t.out_waypoints.len() + t.back_waypoints.len())
+        })
         + 4096
 }
 
