@@ -497,3 +497,31 @@ fn the_zigzag_answer_with_a_home_flies_the_plans_angle_and_order() {
     assert_eq!(z.mission_estimate_m, Some(t.estimate_m));
     assert_eq!(z.zigzag, r.zigzag);
 }
+
+#[test]
+fn a_replan_of_a_home_mission_follows_the_zigzag_it_flies() {
+    use fm2cover::replan::{replan, PositionSpec, ReplanRequest};
+    let (req, r, _) = home_mission();
+    let p = r.path[r.path.len() / 3];
+    let replan_request = ReplanRequest {
+        map: req.map.clone(),
+        area: req.area.clone(),
+        params: req.params.clone(),
+        alpha_deg: r.alpha_deg,
+        position: PositionSpec::Local(p),
+        progress_m: None,
+        obstacles: Vec::new(),
+        plan_id: None,
+        clearance_m: None,
+        max_offset_m: None,
+    };
+    // Without the old plan (rebuilt from α) and with it (held): the zigzag flown.
+    for old in [None, Some(r)] {
+        let again = replan(&replan_request, &Limits::default(), &Control::new(), old)
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(again.plan.zigzag, r.zigzag);
+        // Over the flown goal (a replan without the old path ends at its flight point).
+        let (a, b) = (again.plan.path.last().unwrap(), r.path.last().unwrap());
+        assert_eq!((a[0], a[1]), (b[0], b[1]), "ends over the flown goal");
+    }
+}
