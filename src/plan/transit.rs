@@ -52,6 +52,8 @@ pub struct TransitReport {
     pub flight_level: FlightLevelReport,
     /// Cells FM² solved on for both legs.
     pub fm2_cells: usize,
+    /// Wall-clock time of both legs' FM² and simplification (ms).
+    pub time_ms: f64,
     /// The leg out, [x, y, z] in metres: over home at `agl_m` first, the survey path's
     /// first point last.
     #[schema(value_type = Vec<Vec<f64>>)]
@@ -104,6 +106,7 @@ pub fn plan_transit(
     path: &Fm2Path,
     control: &Control,
 ) -> Result<TransitReport, PlanError> {
+    let t0 = std::time::Instant::now();
     let survey = super::fm2_settings(p, limits);
     let agl = p.transit_agl_m;
     let (Some(&first), Some(&last)) = (path.points.first(), path.points.last()) else {
@@ -149,6 +152,7 @@ pub fn plan_transit(
         )),
         flight_level: adherence(map, agl, &both),
         fm2_cells: out.window_cells + back.window_cells,
+        time_ms: crate::control::elapsed_ms(t0),
         out: out.points,
         back: back.points,
         out_waypoints,
