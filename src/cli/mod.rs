@@ -1,6 +1,7 @@
 //! The command line: its arguments, and one function per command (serve, plan,
 //! replan, example, openapi) that `main` calls.
 
+mod dem;
 mod example;
 mod io;
 mod plan;
@@ -42,8 +43,19 @@ enum Command {
     /// Plan one mission offline, on the same code path as the service.
     Plan {
         /// The request body (JSON); `-` reads standard input.
-        #[arg(long)]
-        request: PathBuf,
+        #[arg(long, required_unless_present = "dem", conflicts_with_all = ["dem", "area", "params"])]
+        request: Option<PathBuf>,
+        /// Instead of a request: a DEM file, GeoTIFF (.tif) or SRTM tile (.hgt, named
+        /// like N46E007.hgt), with --area.
+        #[arg(long, requires = "area")]
+        dem: Option<PathBuf>,
+        /// With --dem: the area, a GeoJSON Polygon (or a Feature or FeatureCollection
+        /// holding one) in lon/lat.
+        #[arg(long, requires = "dem")]
+        area: Option<PathBuf>,
+        /// With --dem: the request's `params` (JSON object).
+        #[arg(long, requires = "dem")]
+        params: Option<PathBuf>,
         /// Output format.
         #[arg(long, value_enum, default_value_t = Format::Json)]
         format: Format,
@@ -100,6 +112,9 @@ impl Cli {
             None => serve::serve(&self.serve),
             Some(Command::Plan {
                 request,
+                dem,
+                area,
+                params,
                 format,
                 out,
                 altitude_frame,
@@ -110,7 +125,12 @@ impl Cli {
                     firmware,
                     ..MissionOptions::default()
                 };
-                plan::run(&request, format, &mission, out.as_deref())
+                let input = match (request, dem, area) {
+                    (Some(request), _, _) => plan::Input::Request(request),
+                    (None, Some(dem), Some(area)) => plan::Input::Dem { dem, area, params },
+                    _ => return io::bad_input("give --request, or --dem with --area"),
+                };
+                plan::run(&input, format, &mission, out.as_deref())
             }
             Some(Command::Replan {
                 request,

@@ -1,6 +1,6 @@
 //! `fm2cover plan`: one mission planned offline, on the service's code path.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use super::io::{bad_input, read_with, report, write_out};
@@ -11,10 +11,34 @@ use crate::export::{self, Format};
 use crate::plan::{self, PlanResult};
 use crate::request::{read_request, Limits, PlanRequest};
 
-/// Plan the request at `path` (`-`: standard input) and write the result in
-/// `format` to `out` or standard output.
-pub fn run(path: &Path, format: Format, mission: &MissionOptions, out: Option<&Path>) -> ExitCode {
-    let request = match read_with(path, read_request) {
+/// What to plan: a request body, or a DEM file with an area and settings.
+pub enum Input {
+    /// `--request FILE`.
+    Request(PathBuf),
+    /// `--dem FILE --area FILE [--params FILE]`.
+    Dem {
+        /// The GeoTIFF or .hgt.
+        dem: PathBuf,
+        /// The GeoJSON area.
+        area: PathBuf,
+        /// The `params` object.
+        params: Option<PathBuf>,
+    },
+}
+
+/// Plan the input (a request at a path, `-`: standard input, or a DEM and an area)
+/// and write the result in `format` to `out` or standard output.
+pub fn run(
+    input: &Input,
+    format: Format,
+    mission: &MissionOptions,
+    out: Option<&Path>,
+) -> ExitCode {
+    let request = match input {
+        Input::Request(path) => read_with(path, read_request),
+        Input::Dem { dem, area, params } => super::dem::request(dem, area, params.as_deref()),
+    };
+    let request = match request {
         Ok(r) => r,
         Err(e) => return bad_input(e),
     };

@@ -16,6 +16,9 @@ use utoipa::ToSchema;
 use super::raster::{GeoRaster, Window};
 use super::GeoOrigin;
 
+/// A shortfall of coverage below this (m) is rounding.
+const SHORT_TOLERANCE_M: f64 = 0.01;
+
 /// Cells between exactly transformed lattice nodes.
 const LATTICE: usize = 8;
 
@@ -73,9 +76,12 @@ pub struct Shortfall {
 }
 
 impl Shortfall {
-    /// Whether the DEM covers the rectangle.
+    /// Whether the DEM covers the rectangle, to a centimetre (a frame placed at the
+    /// DEM's own corner meets its edge up to rounding).
     pub fn is_none(&self) -> bool {
-        self.west <= 0.0 && self.east <= 0.0 && self.south <= 0.0 && self.north <= 0.0
+        [self.west, self.east, self.south, self.north]
+            .iter()
+            .all(|v| *v <= SHORT_TOLERANCE_M)
     }
 }
 
@@ -89,7 +95,7 @@ impl std::fmt::Display for Shortfall {
         ];
         let parts: Vec<String> = sides
             .iter()
-            .filter(|(_, v)| *v > 0.0)
+            .filter(|(_, v)| *v > SHORT_TOLERANCE_M)
             .map(|(s, v)| format!("{v:.0} m on the {s}"))
             .collect();
         write!(f, "{}", parts.join(", "))

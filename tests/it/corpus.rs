@@ -15,6 +15,8 @@ use serde_json::{json, Value};
 
 use crate::api::{spawn_app_with, TestApp};
 
+mod dem;
+
 /// How a case's body is sent.
 enum Body {
     /// A JSON value, serialised.
@@ -116,7 +118,14 @@ fn polygon(points: Value) -> Body {
     with(|v| v["area"]["polygon"] = points)
 }
 
+/// Every case: the ones below and the DEM files' ([`dem`]).
 fn cases() -> Vec<Case> {
+    let mut cases = base_cases();
+    cases.extend(dem::cases());
+    cases
+}
+
+fn base_cases() -> Vec<Case> {
     let nested_arrays = format!("{}{}", "[".repeat(100_000), "]".repeat(100_000));
     let nested_origin = format!(
         r#"{{"map": {{"origin": {}1{}}}, "area": {{}}}}"#,

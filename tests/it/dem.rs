@@ -73,7 +73,7 @@ pub fn geotiff_i16(w: u32, h: u32, values: &[i16], g: &Geo) -> Vec<u8> {
     out.into_inner()
 }
 
-fn write_geo<W: std::io::Write + std::io::Seek, K: tiff::encoder::TiffKind>(
+pub fn write_geo<W: std::io::Write + std::io::Seek, K: tiff::encoder::TiffKind>(
     e: &mut tiff::encoder::DirectoryEncoder<'_, W, K>,
     g: &Geo,
 ) {
