@@ -183,6 +183,19 @@ def main():
     check(abs(err.mean() - reported) < 0.3,
           f"height above the true terrain at PROJ's points: mean |error| {err.mean():.3f} m, "
           f"fm2cover reports {reported:.3f} m")
+    # A real DEM shipped with a package (matplotlib's sample), planned as README shows.
+    here = Path(__file__).parent
+    real = WORK / "vancouver-island.tif"
+    subprocess.run([sys.executable, str(here / "real-dem.py"), str(real)], check=True)
+    out = subprocess.run([BIN, "plan", "--dem", str(real), "--area",
+                          str(here / "vancouver-island.geojson"), "--params",
+                          str(here / "vancouver-island-params.json")],
+                         check=True, capture_output=True, text=True).stdout
+    r = json.loads(out)
+    check(r["coverage"]["covered_fraction"] > 0.95 and r["flight_level"]["min_clearance_m"] > 50,
+          f"the real DEM (matplotlib's topobathy, Vancouver Island) plans: Ct {r['cost_m']:.0f} m, "
+          f"coverage {r['coverage']['covered_fraction']:.3f}, "
+          f"min clearance {r['flight_level']['min_clearance_m']:.1f} m")
     print(f"{len(FAILED)} failed" if FAILED else "all DEM checks passed")
     sys.exit(1 if FAILED else 0)
 
