@@ -26,7 +26,7 @@ pub enum ExportError {
 /// properties.
 pub fn plan_geojson(r: &PlanResult) -> Result<FeatureCollection, ExportError> {
     let origin = r.origin.as_ref().ok_or(ExportError::NoOrigin)?;
-    let summary = props(json!({
+    let mut summary = props(json!({
         "alpha_deg": r.alpha_deg,
         "cost_m": r.cost_m,
         "path_length_m": r.path_length_m,
@@ -34,6 +34,10 @@ pub fn plan_geojson(r: &PlanResult) -> Result<FeatureCollection, ExportError> {
         "flight_level": r.flight_level,
         "coverage": r.coverage,
     }));
+    if let Some(dem) = &r.grid.dem {
+        summary.insert("dem".into(), json!(dem));
+        summary.insert("notes".into(), json!(crate::export::mission::dem_note(dem)));
+    }
     let path: Vec<Vec<f64>> = r
         .path
         .iter()

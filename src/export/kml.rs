@@ -30,7 +30,7 @@ pub fn kml(result: &PlanResult, control: &Control) -> Result<String, ExportError
             control,
         )
     };
-    let summary = format!(
+    let mut summary = format!(
         "α = {:.2}°, Ct(α) = {:.1} m, band spacing {:.1} m, path {:.1} m, flight level {:.1} m \
          (mean |error| {:.2} m, max {:.2} m), coverage {:.1} %",
         result.alpha_deg,
@@ -42,6 +42,9 @@ pub fn kml(result: &PlanResult, control: &Control) -> Result<String, ExportError
         result.flight_level.max_abs_error_m,
         100.0 * result.coverage.covered_fraction,
     );
+    if let Some(dem) = &result.grid.dem {
+        summary = format!("{summary}. {}", super::mission::dem_note(dem));
+    }
 
     let mut out = String::new();
     out.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");

@@ -15,6 +15,14 @@ use super::ExportError;
 use crate::plan::PlanResult;
 use crate::terrain::GeoOrigin;
 
+/// What a mission file's notes say of a DEM file's heights.
+pub fn dem_note(dem: &crate::terrain::dem::DemInfo) -> String {
+    format!(
+        "Ground from a {} DEM in {}, heights taken as {} (above the geoid, as SRTM and Copernicus give them); absolute altitudes are AMSL.",
+        dem.format, dem.crs, dem.vertical_datum
+    )
+}
+
 /// MAV_CMD_NAV_WAYPOINT.
 pub const MAV_CMD_NAV_WAYPOINT: u16 = 16;
 

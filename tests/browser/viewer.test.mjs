@@ -242,6 +242,25 @@ async function main() {
     const same = drawnResult.area.length === 4 && drawnResult.area.every((p, i) => Math.abs(p[0] - drawn[i][0]) < 0.06 && Math.abs(p[1] - drawn[i][1]) < 0.06);
     check(same, 'the planned area is the drawn one', JSON.stringify(drawnResult.area));
     check(problems.length === 0, 'drawing and planning leave the console clean', problems.join('; '));
+
+    // Open a GeoTIFF (written by GDAL: scripts/dem/terrain.py's terrain, EPSG:4326,
+    // tiled Deflate) as a drop would: its terrain is drawn, an area drawn on it plans.
+    await page.setInputFiles('#dem-file', join(root, 'tests', 'browser', 'terrain-4326.tif'));
+    await page.waitForFunction(() => ['ready', 'error'].includes(document.body.dataset.state)
+      && /terrain-4326/.test(document.getElementById('scenario-note').textContent));
+    const note = await page.textContent('#scenario-note');
+    check(/a \d+ × \d+ grid of 10 m cells/.test(note), 'a GeoTIFF opened in the page becomes the map', note);
+    for (const [fx, fy] of [[0.35, 0.35], [0.65, 0.35], [0.65, 0.65], [0.35, 0.65]]) {
+      await page.mouse.click(map.x + map.width * fx, map.y + map.height * fy);
+    }
+    await page.keyboard.press('Enter');
+    await page.click('#plan');
+    await page.waitForFunction(() => ['done', 'error'].includes(document.body.dataset.state), null, { timeout: 45_000 });
+    check(await page.evaluate(() => document.body.dataset.state) === 'done', 'an area drawn on the GeoTIFF is planned', await page.textContent('#status'));
+    const demJob = await page.evaluate(() => document.body.dataset.jobId);
+    const demResult = await (await fetch(`${base}/v1/jobs/${demJob}/result`)).json();
+    check(demResult.grid.dem && demResult.grid.dem.crs === 'EPSG:4326', 'the plan ran on the GeoTIFF', JSON.stringify(demResult.grid.dem));
+    check(problems.length === 0, 'the GeoTIFF leaves the console clean', problems.join('; '));
   } finally {
     if (context) await context.close().catch(() => {});
     rmSync(profile, { recursive: true, force: true });

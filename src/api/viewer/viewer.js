@@ -1139,6 +1139,41 @@
     setState('ready', 'Area updated.');
   }
 
+  // ---------------------------------------------------------------- DEM files
+
+  /** Base64 of bytes, in slices small enough for String.fromCharCode. */
+  function base64(bytes) {
+    let text = '';
+    for (let i = 0; i < bytes.length; i += 0x8000) {
+      text += String.fromCharCode.apply(null, bytes.subarray(i, i + 0x8000));
+    }
+    return btoa(text);
+  }
+
+  /**
+   * A dropped or opened GeoTIFF or .hgt becomes the map: the service resamples it
+   * whole into a frame at its south-west corner, and the request keeps that origin so
+   * the area drawn in metres is planned in the same frame.
+   */
+  async function useDemFile(file) {
+    clearError();
+    try {
+      setState('loading', `Reading ${file.name}…`);
+      const bytes = new Uint8Array(await file.arrayBuffer());
+      const tiff = bytes.length > 1 && ((bytes[0] === 0x49 && bytes[1] === 0x49) || (bytes[0] === 0x4d && bytes[1] === 0x4d));
+      const map = tiff ? { geotiff: base64(bytes) } : { hgt: { data: base64(bytes), name: file.name } };
+      await useRequest({ map, area: { polygon: [] }, params: {} },
+        `${file.name}: draw the area to cover, then plan.`);
+      if (state.terrain.origin) state.request.map.origin = state.terrain.origin;
+      const d = state.terrain;
+      $('scenario-note').textContent = `${file.name}: a ${d.width} × ${d.height} grid of ${round(d.cell_size_m)} m cells, `
+        + `${round(d.min_m)}–${round(d.max_m)} m. Draw the area to cover, then plan.`;
+      startDrawing();
+    } catch (e) {
+      showError(e, file.name);
+    }
+  }
+
   // ---------------------------------------------------------------- pasting
 
   async function applyPaste() {
@@ -1185,6 +1220,18 @@
       if (!box.hidden) $('paste-text').focus();
     });
     $('paste-apply').addEventListener('click', applyPaste);
+    $('open-dem').addEventListener('click', () => $('dem-file').click());
+    $('dem-file').addEventListener('change', () => {
+      const f = $('dem-file').files[0];
+      if (f) useDemFile(f);
+      $('dem-file').value = '';
+    });
+    document.addEventListener('dragover', (e) => { e.preventDefault(); });
+    document.addEventListener('drop', (e) => {
+      e.preventDefault();
+      const f = e.dataTransfer && e.dataTransfer.files[0];
+      if (f) useDemFile(f);
+    });
     $('show-request').addEventListener('click', showRequest);
     $('draw-area').addEventListener('click', startDrawing);
     $('undo-vertex').addEventListener('click', undoVertex);

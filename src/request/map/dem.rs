@@ -141,7 +141,19 @@ pub(super) fn grid(
         errors.push(FieldError::new(at, message));
         return None;
     }
-    let filled = fill_nodata(&mut z, nx);
+    // Cells outside the needed rectangle (between an origin given far off and the
+    // area) are filled too, but they are no NoData of the DEM: not counted.
+    let in_rect = |n: usize| {
+        let (x, y) = (
+            ((n % nx) as f64 + 0.5) * cell,
+            ((n / nx) as f64 + 0.5) * cell,
+        );
+        x >= rect.x0 && x <= rect.x1 && y >= rect.y0 && y <= rect.y1
+    };
+    let filled = (0..z.len())
+        .filter(|&n| z[n].is_nan() && in_rect(n))
+        .count();
+    fill_nodata(&mut z, nx);
     if let Some(n) = z.iter().position(|v| !height_ok(*v)) {
         errors.push(FieldError::new(
             at,
