@@ -27,7 +27,7 @@ pub enum ExportError {
 /// properties.
 pub fn plan_geojson(r: &PlanResult) -> Result<FeatureCollection, ExportError> {
     let origin = r.origin.as_ref().ok_or(ExportError::NoOrigin)?;
-    let summary = props(json!({
+    let mut summary = props(json!({
         "alpha_deg": r.alpha_deg,
         "cost_m": r.cost_m,
         "path_length_m": r.path_length_m,
@@ -35,9 +35,12 @@ pub fn plan_geojson(r: &PlanResult) -> Result<FeatureCollection, ExportError> {
         "flight_level": r.flight_level,
         "coverage": r.coverage,
     }));
-    let mut summary = summary;
     if let Some(m) = r.mission_length_m {
         summary.insert("mission_length_m".into(), json!(m));
+    }
+    if let Some(dem) = &r.grid.dem {
+        summary.insert("dem".into(), json!(dem));
+        summary.insert("notes".into(), json!(crate::export::mission::dem_note(dem)));
     }
     let path: Vec<Vec<f64>> = r
         .path
