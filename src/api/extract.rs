@@ -122,8 +122,9 @@ fn not_an_id(raw: &str) -> String {
     format!("{shown:?} (not a job id, which is a UUID)")
 }
 
-/// Mission-file settings from the query: `altitude_frame=absolute|relative` and
-/// `firmware=px4|ardupilot|generic` (defaults absolute, PX4).
+/// Mission-file settings from the query: `altitude_frame=absolute|relative`,
+/// `firmware=px4|ardupilot|generic` (defaults absolute, PX4), `footprints=true`
+/// (GeoJSON photo footprints) and `survey=true` (QGC Survey item).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct MissionQuery(pub crate::export::mission::MissionOptions);
 
@@ -155,6 +156,27 @@ impl FromRequestParts<AppState> for MissionQuery {
                             name: "firmware",
                             detail: "px4, ardupilot or generic".into(),
                         })?
+                }
+                "footprints" | "survey" => {
+                    let on = match value {
+                        "true" | "1" => true,
+                        "false" | "0" => false,
+                        _ => {
+                            return Err(ApiError::BadParameter {
+                                name: if key == "survey" {
+                                    "survey"
+                                } else {
+                                    "footprints"
+                                },
+                                detail: "true or false".into(),
+                            })
+                        }
+                    };
+                    if key == "survey" {
+                        options.survey = on;
+                    } else {
+                        options.footprints = on;
+                    }
                 }
                 _ => {}
             }

@@ -179,7 +179,15 @@ pub fn render<R: Exportable>(
     let with_path = || result.with_path().ok_or(ExportError::NoPath);
     let bytes = match format {
         Format::Json => json(result, layout, "result", control)?,
-        Format::GeoJson => json(&result.geojson()?, layout, "GeoJSON", control)?,
+        Format::GeoJson => match result.with_path() {
+            Some(r) if mission.footprints => json(
+                &super::geojson::plan_geojson_with(r, true)?,
+                layout,
+                "GeoJSON",
+                control,
+            )?,
+            _ => json(&result.geojson()?, layout, "GeoJSON", control)?,
+        },
         Format::Qgc => {
             let r = with_path()?;
             json(

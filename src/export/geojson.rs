@@ -25,6 +25,16 @@ pub enum ExportError {
 /// the path (LineString of [lon, lat, altitude m]), with the plan's figures as
 /// properties.
 pub fn plan_geojson(r: &PlanResult) -> Result<FeatureCollection, ExportError> {
+    plan_geojson_with(r, false)
+}
+
+/// [`plan_geojson`], with a survey's photos as Points of [lon, lat, altitude m]
+/// (role `photo`) and, with `footprints`, each photo's footprint as a Polygon (role
+/// `footprint`).
+pub fn plan_geojson_with(
+    r: &PlanResult,
+    footprints: bool,
+) -> Result<FeatureCollection, ExportError> {
     let origin = r.origin.as_ref().ok_or(ExportError::NoOrigin)?;
     let summary = props(json!({
         "alpha_deg": r.alpha_deg,
@@ -48,6 +58,9 @@ pub fn plan_geojson(r: &PlanResult) -> Result<FeatureCollection, ExportError> {
         "path",
         json!({ "length_m": r.path_length_m, "flight_level": r.flight_level }),
     ));
+    if let Some(s) = &r.survey {
+        features.extend(super::triggers::photo_features(origin, s, footprints));
+    }
     Ok(collection(features, summary))
 }
 
@@ -106,7 +119,7 @@ fn props(v: serde_json::Value) -> JsonObject {
     }
 }
 
-fn feature(geometry: GeometryValue, role: &str, extra: serde_json::Value) -> Feature {
+pub(super) fn feature(geometry: GeometryValue, role: &str, extra: serde_json::Value) -> Feature {
     let mut properties = props(extra);
     properties.insert("role".into(), json!(role));
     Feature {

@@ -87,8 +87,39 @@ pub fn kml(result: &PlanResult, control: &Control) -> Result<String, ExportError
         false,
         &coordinates(origin, result.path.iter().copied(), true, control)?,
     );
-    out.push_str("  </Placemark>\n</Document>\n</kml>\n");
+    out.push_str("  </Placemark>\n");
+    if let Some(survey) = &result.survey {
+        photos(&mut out, origin, survey, control)?;
+    }
+    out.push_str("</Document>\n</kml>\n");
     Ok(out)
+}
+
+/// A survey's photo positions: a Folder of Points at their absolute altitudes.
+fn photos(
+    out: &mut String,
+    origin: &GeoOrigin,
+    survey: &crate::plan::survey::SurveyReport,
+    control: &Control,
+) -> Result<(), ExportError> {
+    out.push_str("  <Folder>\n");
+    tag(out, 2, "name", &format!("Photos ({})", survey.photo_count));
+    for (k, p) in survey.photos.iter().enumerate() {
+        if k % super::POLL_EVERY == 0 {
+            control.checkpoint().map_err(|_| ExportError::Cancelled)?;
+        }
+        let [lon, lat] = origin.to_lon_lat(p.position[0], p.position[1]);
+        let _ = writeln!(
+            out,
+            "    <Placemark><name>Photo {}</name><description>GSD {:.2} cm/px, {:.1} m above the ground</description><Point><altitudeMode>absolute</altitudeMode><coordinates>{lon:.8},{lat:.8},{:.3}</coordinates></Point></Placemark>",
+            k + 1,
+            p.gsd_cm,
+            p.position[2] - p.ground_m,
+            p.position[2],
+        );
+    }
+    out.push_str("  </Folder>\n");
+    Ok(())
 }
 
 /// Escape text for XML content and attribute values.

@@ -80,6 +80,11 @@ pub struct MissionOptions {
     pub hold_s: f64,
     /// Acceptance radius (m, param 2); 0 leaves it to the autopilot's setting.
     pub acceptance_radius_m: f64,
+    /// GeoJSON: each photo's footprint as a Polygon too (`?footprints=true`).
+    pub footprints: bool,
+    /// QGC `.plan`: the survey as QGroundControl's editable Survey item
+    /// (`?survey=true`), its items fm2cover's own.
+    pub survey: bool,
 }
 
 impl Default for MissionOptions {
@@ -91,6 +96,8 @@ impl Default for MissionOptions {
             hover_speed_mps: 5.0,
             hold_s: 0.0,
             acceptance_radius_m: 0.0,
+            footprints: false,
+            survey: false,
         }
     }
 }

@@ -9,9 +9,13 @@
 use serde::{Deserialize, Serialize};
 
 use super::mission::{geo_mission, AltitudeFrame, MissionOptions, MAV_CMD_NAV_WAYPOINT};
+use super::triggers::{self, Step};
 use super::waypoints::Waypoints;
 use super::ExportError;
 use crate::plan::PlanResult;
+
+/// MAV_FRAME_MISSION: the frame of commands without a position.
+pub const MAV_FRAME_MISSION: u8 = 2;
 
 /// MAV_TYPE_QUADROTOR: QGroundControl's multirotor.
 const VEHICLE_MULTIROTOR: u8 = 2;
@@ -79,15 +83,25 @@ pub struct Mission {
 /// One mission item of type "SimpleItem".
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SimpleItem {
-    /// Only set by QGroundControl for terrain-calculated altitudes: null here.
-    #[serde(rename = "AMSLAltAboveTerrain")]
-    pub amsl_alt_above_terrain: Option<f64>,
-    /// The altitude in the item's frame (m), as in `params[6]`.
-    #[serde(rename = "Altitude")]
-    pub altitude: f64,
-    /// QGroundControl's AltMode: 1 relative, 2 absolute.
-    #[serde(rename = "AltitudeMode")]
-    pub altitude_mode: u8,
+    /// Only set by QGroundControl for terrain-calculated altitudes: null for a
+    /// waypoint here; absent from a command without a position (as QGroundControl
+    /// writes only a position's altitude keys).
+    #[serde(
+        rename = "AMSLAltAboveTerrain",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub amsl_alt_above_terrain: Option<Option<f64>>,
+    /// The altitude in the item's frame (m), as in `params[6]`; waypoints only.
+    #[serde(rename = "Altitude", default, skip_serializing_if = "Option::is_none")]
+    pub altitude: Option<f64>,
+    /// QGroundControl's AltMode: 1 relative, 2 absolute; waypoints only.
+    #[serde(
+        rename = "AltitudeMode",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub altitude_mode: Option<u8>,
     /// Go on to the next item when reached.
     #[serde(rename = "autoContinue")]
     pub auto_continue: bool,
@@ -124,31 +138,7 @@ pub fn qgc_plan(
     options: &MissionOptions,
 ) -> Result<QgcPlan, ExportError> {
     let frame = options.altitude_frame;
-    let mission = geo_mission(result, waypoints, frame)?;
-    let items = mission
-        .waypoints
-        .iter()
-        .enumerate()
-        .map(|(k, w)| SimpleItem {
-            amsl_alt_above_terrain: None,
-            altitude: w.alt,
-            altitude_mode: qgc_alt_mode(frame),
-            auto_continue: true,
-            command: MAV_CMD_NAV_WAYPOINT,
-            do_jump_id: k as u32 + 1,
-            frame: frame.mav_frame(),
-            params: [
-                Some(options.hold_s),
-                Some(options.acceptance_radius_m),
-                Some(0.0),
-                None,
-                Some(w.lat),
-                Some(w.lon),
-                Some(w.alt),
-            ],
-            item_type: "SimpleItem".into(),
-        })
-        .collect();
+    let (items, home) = mission_items(result, waypoints, options, 1)?;
     Ok(QgcPlan {
         file_type: "Plan".into(),
         geo_fence: GeoFence {
@@ -163,7 +153,7 @@ pub fn qgc_plan(
             global_plan_altitude_mode: qgc_alt_mode(frame),
             hover_speed: options.hover_speed_mps,
             items,
-            planned_home_position: [mission.home.lat, mission.home.lon, mission.home.alt],
+            planned_home_position: home,
             vehicle_type: VEHICLE_MULTIROTOR,
             version: 2,
         },
@@ -173,4 +163,64 @@ pub fn qgc_plan(
         },
         version: 1,
     })
+}
+
+/// The mission's items, waypoints and `result`'s camera commands, numbered from
+/// `first_id`; with home as [latitude, longitude, altitude AMSL].
+pub fn mission_items(
+    result: &PlanResult,
+    waypoints: &Waypoints,
+    options: &MissionOptions,
+    first_id: u32,
+) -> Result<(Vec<SimpleItem>, [f64; 3]), ExportError> {
+    let frame = options.altitude_frame;
+    let steps = triggers::steps(waypoints, result.survey.as_ref());
+    let mission = geo_mission(result, &triggers::nav_waypoints(waypoints, &steps), frame)?;
+    let mut geo = mission.waypoints.iter();
+    let mut items = Vec::with_capacity(steps.len());
+    for (k, step) in steps.iter().enumerate() {
+        let do_jump_id = first_id + k as u32;
+        let at = match step {
+            Step::Waypoint { .. } => geo.next(),
+            _ => None,
+        };
+        let item = match (step, at) {
+            (Step::Waypoint { hold_s, .. }, Some(w)) => SimpleItem {
+                amsl_alt_above_terrain: Some(None),
+                altitude: Some(w.alt),
+                altitude_mode: Some(qgc_alt_mode(frame)),
+                auto_continue: true,
+                command: MAV_CMD_NAV_WAYPOINT,
+                do_jump_id,
+                frame: frame.mav_frame(),
+                params: [
+                    Some(hold_s.unwrap_or(options.hold_s)),
+                    Some(options.acceptance_radius_m),
+                    Some(0.0),
+                    None,
+                    Some(w.lat),
+                    Some(w.lon),
+                    Some(w.alt),
+                ],
+                item_type: "SimpleItem".into(),
+            },
+            _ => {
+                let p = step.command_params();
+                SimpleItem {
+                    amsl_alt_above_terrain: None,
+                    altitude: None,
+                    altitude_mode: None,
+                    auto_continue: true,
+                    command: step.command(),
+                    do_jump_id,
+                    frame: MAV_FRAME_MISSION,
+                    params: [p[0], p[1], p[2], p[3], 0.0, 0.0, 0.0].map(Some),
+                    item_type: "SimpleItem".into(),
+                }
+            }
+        };
+        items.push(item);
+    }
+    let home = [mission.home.lat, mission.home.lon, mission.home.alt];
+    Ok((items, home))
 }

@@ -9,6 +9,8 @@
 use std::fmt::Write;
 
 use super::mission::{geo_mission, GeoPoint, MissionOptions, MAV_CMD_NAV_WAYPOINT};
+use super::qgc::MAV_FRAME_MISSION;
+use super::triggers::{self, Step};
 use super::waypoints::Waypoints;
 use super::ExportError;
 use crate::control::Control;
@@ -29,29 +31,68 @@ pub fn wpl(
     options: &MissionOptions,
     control: &Control,
 ) -> Result<String, ExportError> {
-    let mission = geo_mission(result, waypoints, options.altitude_frame)?;
+    let steps = triggers::steps(waypoints, result.survey.as_ref());
+    let nav = triggers::nav_waypoints(waypoints, &steps);
+    let mission = geo_mission(result, &nav, options.altitude_frame)?;
     let mut out = String::new();
     out.push_str(WPL_HEADER);
     out.push('\n');
-    line(&mut out, 0, true, 0, [0.0; 4], &mission.home);
+    line(
+        &mut out,
+        0,
+        true,
+        0,
+        MAV_CMD_NAV_WAYPOINT,
+        [0.0; 4],
+        &mission.home,
+    );
     let frame = options.altitude_frame.mav_frame();
     // Yaw (param 4) 0, as Mission Planner writes it: ArduPilot ignores the yaw of
     // NAV_WAYPOINT. PX4 would read it as north; the .plan carries null (unchanged).
     let params = [options.hold_s, options.acceptance_radius_m, 0.0, 0.0];
-    for (k, w) in mission.waypoints.iter().enumerate() {
+    let mut geo = mission.waypoints.iter();
+    let nowhere = GeoPoint {
+        lat: 0.0,
+        lon: 0.0,
+        alt: 0.0,
+    };
+    for (k, step) in steps.iter().enumerate() {
         if k % super::POLL_EVERY == 0 {
             control.checkpoint().map_err(|_| ExportError::Cancelled)?;
         }
-        line(&mut out, k + 1, false, frame, params, w);
+        match step {
+            Step::Waypoint { hold_s, .. } => {
+                let w = geo.next().unwrap_or(&nowhere);
+                let p = [hold_s.unwrap_or(params[0]), params[1], params[2], params[3]];
+                line(&mut out, k + 1, false, frame, MAV_CMD_NAV_WAYPOINT, p, w);
+            }
+            _ => line(
+                &mut out,
+                k + 1,
+                false,
+                MAV_FRAME_MISSION,
+                step.command(),
+                step.command_params(),
+                &nowhere,
+            ),
+        }
     }
     Ok(out)
 }
 
-fn line(out: &mut String, index: usize, current: bool, frame: u8, p: [f64; 4], at: &GeoPoint) {
+fn line(
+    out: &mut String,
+    index: usize,
+    current: bool,
+    frame: u8,
+    command: u16,
+    p: [f64; 4],
+    at: &GeoPoint,
+) {
     // Writing to a String cannot fail.
     let _ = writeln!(
         out,
-        "{index}\t{}\t{frame}\t{MAV_CMD_NAV_WAYPOINT}\t{:.6}\t{:.6}\t{:.6}\t{:.6}\t{:.8}\t{:.8}\t{:.6}\t1",
+        "{index}\t{}\t{frame}\t{command}\t{:.6}\t{:.6}\t{:.6}\t{:.6}\t{:.8}\t{:.8}\t{:.6}\t1",
         u8::from(current),
         p[0],
         p[1],

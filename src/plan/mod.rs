@@ -3,7 +3,10 @@
 
 pub mod angle;
 mod error;
+pub mod mission_fit;
+pub mod photos;
 mod result;
+pub mod survey;
 
 use std::time::Instant;
 
@@ -104,7 +107,31 @@ pub fn plan(
 
     let t = Instant::now();
     let flight_level = adherence(map, p.flight_level_m, &path.points);
-    let waypoints = simplify_on_planning_grid(&path, map, p, control)?;
+    let survey = match &p.survey {
+        Some(s) => Some(survey::survey_report(
+            map,
+            mission.area.vertices(),
+            &path.points,
+            &zz.bands,
+            s,
+            p.speed_mps,
+            control,
+        )?),
+        None => None,
+    };
+    let waypoints = if survey.is_none() && p.max_mission_items.is_none() {
+        simplify_on_planning_grid(&path, map, p, control)?
+    } else {
+        let count = |w: &crate::export::waypoints::Waypoints| {
+            crate::export::triggers::item_count(w, survey.as_ref())
+        };
+        mission_fit::fit(&path, map, p, survey.as_ref(), count, control)?.map_err(|e| {
+            InvalidRequest(vec![crate::request::FieldError::new(
+                "/params/max_mission_items",
+                e.to_string(),
+            )])
+        })?
+    };
     let xy: Vec<[f64; 2]> = path.points.iter().map(|p| [p[0], p[1]]).collect();
     let (area_m2, covered_fraction) = coverage::footprint_coverage(
         mission.area.vertices(),
@@ -155,6 +182,7 @@ pub fn plan(
             metrics: metrics + zz.timings_ms.metrics,
             total: elapsed_ms(t0),
         },
+        survey,
     })
 }
 

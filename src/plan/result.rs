@@ -230,6 +230,10 @@ pub struct PlanResult {
     pub origin: Option<GeoOrigin>,
     /// Stage timings (ms).
     pub timings_ms: Timings,
+    /// With a camera: the photos along the path, and the GSD, overlaps and footprint
+    /// coverage they achieve.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub survey: Option<super::survey::SurveyReport>,
 }
 
 impl Timings {

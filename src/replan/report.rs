@@ -145,6 +145,7 @@ pub(super) fn build(
                 metrics,
                 total: ms(clock.start),
             },
+            survey: None,
         },
         changes,
     })

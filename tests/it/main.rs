@@ -19,4 +19,5 @@ mod replan;
 mod saturation;
 mod shutdown;
 mod spacing;
+mod survey;
 mod viewer;

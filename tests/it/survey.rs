@@ -1,0 +1,261 @@
+//! Survey missions (issue 16): a camera in, the photos along the flown path, the
+//! camera commands in the mission files, the waypoint budget.
+
+use std::sync::OnceLock;
+
+use fm2cover::control::Control;
+use fm2cover::export::mission::MissionOptions;
+use fm2cover::export::qgc::qgc_plan;
+use fm2cover::export::wpl::wpl;
+use fm2cover::plan::{plan_request, PlanError, PlanResult};
+use fm2cover::request::{CameraSpec, Limits, PlanRequest};
+
+use crate::api::spawn_app;
+
+/// The README's survey: the example's terrain and area, a Sony a6000 16 mm at
+/// 2 cm/px, 60 % side and 70 % front overlap, 12 m/s.
+pub(crate) fn survey_request() -> PlanRequest {
+    let mut req = fm2cover::examples::paper();
+    let p = &mut req.params;
+    p.band_spacing_m = None;
+    p.flight_level_m = None;
+    p.camera = Some(CameraSpec::Name("Sony a6000 16mm".into()));
+    p.gsd_cm = Some(2.0);
+    p.side_overlap = Some(0.6);
+    p.front_overlap = Some(0.7);
+    p.speed_mps = Some(12.0);
+    req
+}
+
+fn planned() -> &'static PlanResult {
+    static PLAN: OnceLock<PlanResult> = OnceLock::new();
+    PLAN.get_or_init(|| {
+        plan_request(&survey_request(), &Limits::default(), &Control::new()).expect("plans")
+    })
+}
+
+#[test]
+fn the_camera_sets_the_height_the_spacing_and_the_photos_along_the_path() {
+    let r = planned();
+    let s = r.survey.as_ref().expect("a survey report");
+    // SURVEY.md §c1: H = 6000 · 2 · 16 / (23.5 · 100), footprint 120 × 80 m.
+    let h = 6000.0 * 2.0 * 16.0 / 2350.0;
+    assert!((r.flight_level.target_m - h).abs() < 1e-9);
+    assert!((r.band_spacing_m - 120.0 * 0.4).abs() < 1e-9);
+    assert!((s.settings.trigger_distance_m - 80.0 * 0.3).abs() < 1e-9);
+    // Photos: each band's length over the trigger distance, plus its two end shots.
+    let expected: f64 = s
+        .bands
+        .iter()
+        .map(|b| {
+            let len = fm2cover::geometry::length3(&r.path[b.entry.index..=b.exit.index]);
+            len / s.settings.trigger_distance_m + 1.0
+        })
+        .sum();
+    let n = s.photo_count as f64;
+    assert!(
+        (n - expected).abs() <= s.bands.len() as f64,
+        "{n} photos, {expected:.1} expected"
+    );
+    assert_eq!(s.photos.len(), s.photo_count);
+    // Constant height above the ground: the GSD holds within 1 % over the hills.
+    assert!(s.gsd_cm.min > 1.98 && s.gsd_cm.max < 2.02, "{:?}", s.gsd_cm);
+    assert!(s.front_overlap.min > 0.69, "{:?}", s.front_overlap);
+    assert!(
+        (s.side_overlap.mean - 0.6).abs() < 0.05,
+        "{:?}",
+        s.side_overlap
+    );
+    assert!(s.footprint_covered_fraction > 0.99);
+    for p in &s.photos {
+        let ground = p.ground_m;
+        assert!((p.position[2] - ground - h).abs() < 0.5, "{p:?}");
+    }
+    // 24 m at 12 m/s: 2 s, slower than the a6000's 1 s.
+    assert!(s.warnings.is_empty());
+    assert!((s.photo_interval_s.unwrap() - 2.0).abs() < 1e-12);
+}
+
+#[test]
+fn a_speed_too_fast_for_the_shutter_is_warned_of() {
+    let mut req = survey_request();
+    req.params.speed_mps = Some(30.0);
+    req.params.de = Some(fm2cover::request::DeSpec {
+        population: Some(8),
+        generations: Some(3),
+        ..Default::default()
+    });
+    let r = plan_request(&req, &Limits::default(), &Control::new()).unwrap();
+    let w = &r.survey.unwrap().warnings;
+    assert!(
+        w.len() == 1 && w[0].contains("fly at most 24.00 m/s"),
+        "{w:?}"
+    );
+}
+
+#[test]
+fn without_a_camera_the_result_has_no_survey_and_the_missions_no_camera_commands() {
+    let mut req = fm2cover::examples::paper();
+    req.params.de = Some(fm2cover::request::DeSpec {
+        population: Some(8),
+        generations: Some(3),
+        ..Default::default()
+    });
+    let r = plan_request(&req, &Limits::default(), &Control::new()).unwrap();
+    assert!(r.survey.is_none());
+    let v = serde_json::to_value(&r).unwrap();
+    assert!(v.get("survey").is_none());
+    let text = wpl(
+        &r,
+        &r.waypoints,
+        &MissionOptions::default(),
+        &Control::new(),
+    )
+    .unwrap();
+    assert!(text
+        .lines()
+        .skip(1)
+        .all(|l| l.split('\t').nth(3) == Some("16")));
+}
+
+/// Commands of WPL lines after home: (command, param 1).
+fn wpl_commands(text: &str) -> Vec<(u16, f64)> {
+    text.lines()
+        .skip(2)
+        .map(|l| {
+            let c: Vec<&str> = l.split('\t').collect();
+            (c[3].parse().unwrap(), c[4].parse().unwrap())
+        })
+        .collect()
+}
+
+#[test]
+fn the_missions_start_triggering_at_each_band_entry_and_stop_at_each_exit() {
+    let r = planned();
+    let s = r.survey.as_ref().unwrap();
+    // WPL writes 6 decimals.
+    let t = (s.settings.trigger_distance_m * 1e6).round() / 1e6;
+    let text = wpl(r, &r.waypoints, &MissionOptions::default(), &Control::new()).unwrap();
+    let cmds = wpl_commands(&text);
+    let triggers: Vec<f64> = cmds.iter().filter(|c| c.0 == 206).map(|c| c.1).collect();
+    let expected: Vec<f64> = s.bands.iter().flat_map(|_| [t, 0.0]).collect();
+    assert_eq!(triggers, expected);
+    for (k, c) in cmds.iter().enumerate() {
+        if c.0 == 206 {
+            assert_eq!(cmds[k - 1].0, 16, "206 at item {k} follows a waypoint");
+        }
+    }
+    // The .plan holds the same items in the same order.
+    let plan = serde_json::to_value(qgc_plan(r, &r.waypoints, &MissionOptions::default()).unwrap())
+        .unwrap();
+    let items = plan["mission"]["items"].as_array().unwrap();
+    assert_eq!(items.len(), cmds.len());
+    for (item, c) in items.iter().zip(&cmds) {
+        assert_eq!(item["command"], c.0);
+        assert!((item["params"][0].as_f64().unwrap() - c.1).abs() < 1e-6);
+        if c.0 == 206 {
+            assert_eq!(item["frame"], 2);
+            assert!(item.get("Altitude").is_none());
+        }
+    }
+}
+
+#[test]
+fn triggering_kept_on_through_turns_stops_only_at_the_last_exit() {
+    let mut req = survey_request();
+    req.params.trigger_in_turns = Some(true);
+    let r = plan_request(&req, &Limits::default(), &Control::new()).unwrap();
+    let s = r.survey.as_ref().unwrap();
+    let text = wpl(
+        &r,
+        &r.waypoints,
+        &MissionOptions::default(),
+        &Control::new(),
+    )
+    .unwrap();
+    let triggers: Vec<f64> = wpl_commands(&text)
+        .iter()
+        .filter(|c| c.0 == 206)
+        .map(|c| c.1)
+        .collect();
+    let t = (s.settings.trigger_distance_m * 1e6).round() / 1e6;
+    let mut expected = vec![t; s.bands.len()];
+    expected.push(0.0);
+    assert_eq!(triggers, expected);
+    assert!(
+        s.photos.iter().any(|p| p.band.is_none()),
+        "photos in the turns"
+    );
+    assert!(s.photo_count > planned().survey.as_ref().unwrap().photo_count);
+}
+
+#[test]
+fn hover_and_capture_holds_at_every_photo_and_captures_one_image() {
+    let mut req = survey_request();
+    req.params.hover_and_capture = Some(true);
+    let r = plan_request(&req, &Limits::default(), &Control::new()).unwrap();
+    let s = r.survey.as_ref().unwrap();
+    let text = wpl(
+        &r,
+        &r.waypoints,
+        &MissionOptions::default(),
+        &Control::new(),
+    )
+    .unwrap();
+    let lines: Vec<Vec<&str>> = text
+        .lines()
+        .skip(2)
+        .map(|l| l.split('\t').collect())
+        .collect();
+    let captures: Vec<usize> = (0..lines.len())
+        .filter(|&k| lines[k][3] == "2000")
+        .collect();
+    assert_eq!(captures.len(), s.photo_count);
+    for (n, &k) in captures.iter().enumerate() {
+        assert_eq!(lines[k - 1][3], "16");
+        assert_eq!(lines[k - 1][4].parse::<f64>().unwrap(), 1.0, "held 1 s");
+        assert_eq!(lines[k][7].parse::<f64>().unwrap(), (n + 1) as f64);
+    }
+    assert!(!lines.iter().any(|l| l[3] == "206"));
+}
+
+#[test]
+fn a_waypoint_budget_is_met_by_a_larger_tolerance_or_refused() {
+    let r = planned();
+    let full = fm2cover::export::triggers::item_count(&r.waypoints, r.survey.as_ref());
+    let mut req = survey_request();
+    let budget = full * 2 / 3;
+    req.params.max_mission_items = Some(budget as u64);
+    let fit = plan_request(&req, &Limits::default(), &Control::new()).unwrap();
+    let items = fm2cover::export::triggers::item_count(&fit.waypoints, fit.survey.as_ref());
+    assert!(items <= budget, "{items} > {budget}");
+    assert!(fit.waypoints.tolerance_m > r.waypoints.tolerance_m);
+    assert!(fit.waypoints.max_deviation_m <= fit.waypoints.tolerance_m + 1e-9);
+    req.params.max_mission_items = Some(20);
+    match plan_request(&req, &Limits::default(), &Control::new()) {
+        Err(PlanError::Invalid(e)) => {
+            assert_eq!(e.0[0].pointer, "/params/max_mission_items");
+            assert!(e.0[0].message.contains("allow"), "{}", e.0[0].message);
+        }
+        other => panic!("{:?}", other.map(|r| r.waypoints.points.len())),
+    }
+}
+
+#[tokio::test]
+async fn the_built_in_cameras_are_listed() {
+    let app = spawn_app().await;
+    let cams: serde_json::Value = app
+        .client
+        .get(app.url("/v1/cameras"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let cams = cams.as_array().unwrap();
+    assert!(cams.len() >= 8);
+    assert!(cams
+        .iter()
+        .any(|c| c["name"] == "Sony a6000 16mm" && c["focal_length_mm"] == 16.0));
+}
