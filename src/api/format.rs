@@ -20,6 +20,10 @@ impl From<ExportError> for ApiError {
         match e {
             ExportError::NoOrigin => Self::NeedsOrigin(e.to_string()),
             ExportError::NoPath => Self::NoPath(e.to_string()),
+            ExportError::NoSurvey => Self::BadParameter {
+                name: "survey",
+                detail: e.to_string(),
+            },
             // Only `render` cancels, and it answers for its cancellations itself.
             ExportError::Cancelled => Self::Internal(e.to_string()),
         }

@@ -56,6 +56,12 @@ enum Command {
         /// Autopilot of mission files (qgc, wpl).
         #[arg(long, value_enum, default_value_t = Firmware::Px4)]
         firmware: Firmware,
+        /// qgc: the survey as QGroundControl's editable Survey item (needs params.camera).
+        #[arg(long)]
+        survey: bool,
+        /// geojson: each photo's footprint as a Polygon.
+        #[arg(long)]
+        footprints: bool,
     },
     /// Replan in flight: a new path from the UAV's position around new obstacles.
     Replan {
@@ -104,10 +110,14 @@ impl Cli {
                 out,
                 altitude_frame,
                 firmware,
+                survey,
+                footprints,
             }) => {
                 let mission = MissionOptions {
                     altitude_frame,
                     firmware,
+                    survey,
+                    footprints,
                     ..MissionOptions::default()
                 };
                 plan::run(&request, format, &mission, out.as_deref())

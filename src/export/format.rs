@@ -188,6 +188,15 @@ pub fn render<R: Exportable>(
             )?,
             _ => json(&result.geojson()?, layout, "GeoJSON", control)?,
         },
+        Format::Qgc if mission.survey => {
+            let r = with_path()?;
+            json(
+                &super::qgc_survey::qgc_survey_plan(r, &r.waypoints, mission)?,
+                Layout::Pretty,
+                ".plan",
+                control,
+            )?
+        }
         Format::Qgc => {
             let r = with_path()?;
             json(

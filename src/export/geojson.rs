@@ -16,6 +16,9 @@ pub enum ExportError {
     /// Mission files need at least one waypoint.
     #[error("the plan has no path to turn into waypoints")]
     NoPath,
+    /// QGroundControl's Survey item needs a survey: a plan with `params.camera`.
+    #[error("survey=true needs a plan made with params.camera")]
+    NoSurvey,
     /// The request's control was cancelled while writing (time limit, client gone).
     #[error("writing the result was cancelled")]
     Cancelled,

@@ -7,6 +7,7 @@ pub mod geojson;
 pub mod kml;
 pub mod mission;
 pub mod qgc;
+pub mod qgc_survey;
 pub mod triggers;
 pub mod waypoints;
 pub mod wpl;

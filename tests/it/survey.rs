@@ -259,3 +259,27 @@ async fn the_built_in_cameras_are_listed() {
         .iter()
         .any(|c| c["name"] == "Sony a6000 16mm" && c["focal_length_mm"] == 16.0));
 }
+
+#[test]
+fn the_qgc_survey_item_carries_the_camera_and_flies_fm2covers_own_items() {
+    use fm2cover::export::qgc_survey::qgc_survey_plan;
+    let r = planned();
+    let options = MissionOptions::default();
+    let plain = serde_json::to_value(qgc_plan(r, &r.waypoints, &options).unwrap()).unwrap();
+    let v = qgc_survey_plan(r, &r.waypoints, &options).unwrap();
+    let items = v["mission"]["items"].as_array().unwrap();
+    assert_eq!(items.len(), 1);
+    let t = &items[0]["TransectStyleComplexItem"];
+    assert_eq!(items[0]["complexItemType"], "survey");
+    assert_eq!(t["Items"], plain["mission"]["items"]);
+    let c = &t["CameraCalc"];
+    assert_eq!(c["DistanceMode"], 3);
+    assert_eq!(c["FrontalOverlap"], 70.0);
+    assert!((c["AdjustedFootprintSide"].as_f64().unwrap() - r.band_spacing_m).abs() < 1e-9);
+    // QGroundControl's angle: the bands' heading clockwise from north.
+    let a = items[0]["angle"].as_f64().unwrap();
+    assert!(((90.0 - r.alpha_deg).rem_euclid(360.0) - a).abs() < 1e-9);
+    let mut plain_plan = r.clone();
+    plain_plan.survey = None;
+    assert!(qgc_survey_plan(&plain_plan, &r.waypoints, &options).is_err());
+}
