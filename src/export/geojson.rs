@@ -17,6 +17,9 @@ pub enum ExportError {
     /// Mission files need at least one waypoint.
     #[error("the plan has no path to turn into waypoints")]
     NoPath,
+    /// QGroundControl's Survey item needs a survey: a plan with `params.camera`.
+    #[error("survey=true needs a plan made with params.camera")]
+    NoSurvey,
     /// The request's control was cancelled while writing (time limit, client gone).
     #[error("writing the result was cancelled")]
     Cancelled,
@@ -26,6 +29,16 @@ pub enum ExportError {
 /// the path (LineString of [lon, lat, altitude m]), with the plan's figures as
 /// properties.
 pub fn plan_geojson(r: &PlanResult) -> Result<FeatureCollection, ExportError> {
+    plan_geojson_with(r, false)
+}
+
+/// [`plan_geojson`], with a survey's photos as Points of [lon, lat, altitude m]
+/// (role `photo`) and, with `footprints`, each photo's footprint as a Polygon (role
+/// `footprint`).
+pub fn plan_geojson_with(
+    r: &PlanResult,
+    footprints: bool,
+) -> Result<FeatureCollection, ExportError> {
     let origin = r.origin.as_ref().ok_or(ExportError::NoOrigin)?;
     let mut summary = props(json!({
         "alpha_deg": r.alpha_deg,
@@ -58,6 +71,9 @@ pub fn plan_geojson(r: &PlanResult) -> Result<FeatureCollection, ExportError> {
     ));
     if let Some(t) = &r.transit {
         features.extend(transit_features(origin, t));
+    }
+    if let Some(s) = &r.survey {
+        features.extend(super::triggers::photo_features(origin, s, footprints));
     }
     Ok(collection(features, summary))
 }
@@ -142,7 +158,7 @@ fn props(v: serde_json::Value) -> JsonObject {
     }
 }
 
-fn feature(geometry: GeometryValue, role: &str, extra: serde_json::Value) -> Feature {
+pub(super) fn feature(geometry: GeometryValue, role: &str, extra: serde_json::Value) -> Feature {
     let mut properties = props(extra);
     properties.insert("role".into(), json!(role));
     Feature {

@@ -9,10 +9,16 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::mission::{geo_mission, AltitudeFrame, GeoPoint, MissionOptions, MAV_CMD_NAV_WAYPOINT};
+use super::mission::{
+    geo_mission, AltitudeFrame, GeoPoint, MissionItem, MissionOptions, MAV_CMD_NAV_WAYPOINT,
+};
+use super::triggers::{self, Step};
 use super::waypoints::Waypoints;
 use super::ExportError;
 use crate::plan::PlanResult;
+
+/// MAV_FRAME_MISSION: the frame of commands without a position.
+pub const MAV_FRAME_MISSION: u8 = 2;
 
 /// MAV_TYPE_QUADROTOR: QGroundControl's multirotor.
 const VEHICLE_MULTIROTOR: u8 = 2;
@@ -80,15 +86,25 @@ pub struct Mission {
 /// One mission item of type "SimpleItem".
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SimpleItem {
-    /// Only set by QGroundControl for terrain-calculated altitudes: null here.
-    #[serde(rename = "AMSLAltAboveTerrain")]
-    pub amsl_alt_above_terrain: Option<f64>,
-    /// The altitude in the item's frame (m), as in `params[6]`.
-    #[serde(rename = "Altitude")]
-    pub altitude: f64,
-    /// QGroundControl's AltMode: 1 relative, 2 absolute.
-    #[serde(rename = "AltitudeMode")]
-    pub altitude_mode: u8,
+    /// Only set by QGroundControl for terrain-calculated altitudes: null for a
+    /// waypoint here; absent from a command without a position (as QGroundControl
+    /// writes only a position's altitude keys).
+    #[serde(
+        rename = "AMSLAltAboveTerrain",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub amsl_alt_above_terrain: Option<Option<f64>>,
+    /// The altitude in the item's frame (m), as in `params[6]`; waypoints only.
+    #[serde(rename = "Altitude", default, skip_serializing_if = "Option::is_none")]
+    pub altitude: Option<f64>,
+    /// QGroundControl's AltMode: 1 relative, 2 absolute; waypoints only.
+    #[serde(
+        rename = "AltitudeMode",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub altitude_mode: Option<u8>,
     /// Go on to the next item when reached.
     #[serde(rename = "autoContinue")]
     pub auto_continue: bool,
@@ -118,9 +134,14 @@ fn qgc_alt_mode(frame: AltitudeFrame) -> u8 {
 
 /// A SimpleItem's params: a waypoint's hold and acceptance radius; 0 for the
 /// take-off's pitch and the landing's abort altitude; yaw unchanged (null).
-fn item_params(command: u16, options: &MissionOptions, w: &GeoPoint) -> [Option<f64>; 7] {
+fn item_params(
+    command: u16,
+    hold_s: f64,
+    options: &MissionOptions,
+    w: &GeoPoint,
+) -> [Option<f64>; 7] {
     let (p1, p2) = match command {
-        MAV_CMD_NAV_WAYPOINT => (options.hold_s, options.acceptance_radius_m),
+        MAV_CMD_NAV_WAYPOINT => (hold_s, options.acceptance_radius_m),
         _ => (0.0, 0.0),
     };
     [
@@ -144,25 +165,14 @@ pub fn qgc_plan(
     options: &MissionOptions,
 ) -> Result<QgcPlan, ExportError> {
     let frame = options.altitude_frame;
-    let mission = geo_mission(result, waypoints, frame)?;
-    // Take-off and transit first, the survey's waypoints, then transit and landing.
-    let survey = mission.waypoints.iter().map(|w| (MAV_CMD_NAV_WAYPOINT, w));
-    let items = (mission.before.iter().map(|i| (i.command, &i.at)))
-        .chain(survey)
-        .chain(mission.after.iter().map(|i| (i.command, &i.at)))
-        .enumerate()
-        .map(|(k, (command, w))| SimpleItem {
-            amsl_alt_above_terrain: None,
-            altitude: w.alt,
-            altitude_mode: qgc_alt_mode(frame),
-            auto_continue: true,
-            command,
-            do_jump_id: k as u32 + 1,
-            frame: frame.mav_frame(),
-            params: item_params(command, options, w),
-            item_type: "SimpleItem".into(),
-        })
-        .collect();
+    let items = mission_items(result, waypoints, options, 1)?;
+    let home = items.home;
+    let items = items
+        .before
+        .into_iter()
+        .chain(items.survey)
+        .chain(items.after);
+    let items = items.collect();
     Ok(QgcPlan {
         file_type: "Plan".into(),
         geo_fence: GeoFence {
@@ -177,7 +187,7 @@ pub fn qgc_plan(
             global_plan_altitude_mode: qgc_alt_mode(frame),
             hover_speed: options.hover_speed_mps,
             items,
-            planned_home_position: [mission.home.lat, mission.home.lon, mission.home.alt],
+            planned_home_position: home,
             vehicle_type: VEHICLE_MULTIROTOR,
             version: 2,
         },
@@ -186,5 +196,93 @@ pub fn qgc_plan(
             version: 2,
         },
         version: 1,
+    })
+}
+
+/// A mission's items in three runs, numbered on from one to the next.
+#[derive(Debug, Clone)]
+pub struct MissionItems {
+    /// With a home, the take-off over it and the leg out's waypoints; else empty.
+    pub before: Vec<SimpleItem>,
+    /// The survey's waypoints and `result`'s camera commands.
+    pub survey: Vec<SimpleItem>,
+    /// With a home, the leg back's waypoints and the landing at home; else empty.
+    pub after: Vec<SimpleItem>,
+    /// Home as [latitude, longitude, altitude AMSL].
+    pub home: [f64; 3],
+}
+
+/// The mission's items, numbered from `first_id`: take-off and transit (with a
+/// home), the waypoints and `result`'s camera commands, then transit and landing.
+pub fn mission_items(
+    result: &PlanResult,
+    waypoints: &Waypoints,
+    options: &MissionOptions,
+    first_id: u32,
+) -> Result<MissionItems, ExportError> {
+    let frame = options.altitude_frame;
+    let steps = triggers::steps(waypoints, result.survey.as_ref());
+    let mission = geo_mission(result, &triggers::nav_waypoints(waypoints, &steps), frame)?;
+    let simple = |command: u16, w: &GeoPoint, do_jump_id: u32, hold_s: f64| SimpleItem {
+        amsl_alt_above_terrain: Some(None),
+        altitude: Some(w.alt),
+        altitude_mode: Some(qgc_alt_mode(frame)),
+        auto_continue: true,
+        command,
+        do_jump_id,
+        frame: frame.mav_frame(),
+        params: item_params(command, hold_s, options, w),
+        item_type: "SimpleItem".into(),
+    };
+    let mut id = first_id;
+    let mut next = || {
+        id += 1;
+        id - 1
+    };
+    let transit = |run: &[MissionItem], next: &mut dyn FnMut() -> u32| -> Vec<SimpleItem> {
+        run.iter()
+            .map(|i| simple(i.command, &i.at, next(), options.hold_s))
+            .collect()
+    };
+    let before = transit(&mission.before, &mut next);
+    let mut geo = mission.waypoints.iter();
+    let mut survey = Vec::with_capacity(steps.len());
+    for step in &steps {
+        let do_jump_id = next();
+        let at = match step {
+            Step::Waypoint { .. } => geo.next(),
+            _ => None,
+        };
+        let item = match (step, at) {
+            (Step::Waypoint { hold_s, .. }, Some(w)) => simple(
+                MAV_CMD_NAV_WAYPOINT,
+                w,
+                do_jump_id,
+                hold_s.unwrap_or(options.hold_s),
+            ),
+            _ => {
+                let p = step.command_params();
+                SimpleItem {
+                    amsl_alt_above_terrain: None,
+                    altitude: None,
+                    altitude_mode: None,
+                    auto_continue: true,
+                    command: step.command(),
+                    do_jump_id,
+                    frame: MAV_FRAME_MISSION,
+                    params: [p[0], p[1], p[2], p[3], 0.0, 0.0, 0.0].map(Some),
+                    item_type: "SimpleItem".into(),
+                }
+            }
+        };
+        survey.push(item);
+    }
+    let after = transit(&mission.after, &mut next);
+    let home = [mission.home.lat, mission.home.lon, mission.home.alt];
+    Ok(MissionItems {
+        before,
+        survey,
+        after,
+        home,
     })
 }

@@ -11,6 +11,8 @@
 use std::fmt::Write;
 
 use super::mission::{geo_mission, GeoPoint, MissionOptions, MAV_CMD_NAV_WAYPOINT};
+use super::qgc::MAV_FRAME_MISSION;
+use super::triggers::{self, Step};
 use super::waypoints::Waypoints;
 use super::ExportError;
 use crate::control::Control;
@@ -31,7 +33,9 @@ pub fn wpl(
     options: &MissionOptions,
     control: &Control,
 ) -> Result<String, ExportError> {
-    let mission = geo_mission(result, waypoints, options.altitude_frame)?;
+    let steps = triggers::steps(waypoints, result.survey.as_ref());
+    let nav = triggers::nav_waypoints(waypoints, &steps);
+    let mission = geo_mission(result, &nav, options.altitude_frame)?;
     let mut out = String::new();
     out.push_str(WPL_HEADER);
     out.push('\n');
@@ -48,21 +52,68 @@ pub fn wpl(
     // Yaw (param 4) 0, as Mission Planner writes it: ArduPilot ignores the yaw of
     // NAV_WAYPOINT. PX4 would read it as north; the .plan carries null (unchanged).
     let params = [options.hold_s, options.acceptance_radius_m, 0.0, 0.0];
-    // Take-off and transit first, the survey's waypoints, then transit and landing.
-    let survey = mission.waypoints.iter().map(|w| (MAV_CMD_NAV_WAYPOINT, w));
-    let items = (mission.before.iter().map(|i| (i.command, &i.at)))
-        .chain(survey)
-        .chain(mission.after.iter().map(|i| (i.command, &i.at)));
-    for (k, (command, w)) in items.enumerate() {
-        if k % super::POLL_EVERY == 0 {
+    let mut geo = mission.waypoints.iter();
+    let nowhere = GeoPoint {
+        lat: 0.0,
+        lon: 0.0,
+        alt: 0.0,
+    };
+    // Take-off and transit first, the survey's waypoints and camera commands, then
+    // transit and landing.
+    let mut index = 0;
+    let mut next = || {
+        index += 1;
+        if index % super::POLL_EVERY == 0 {
             control.checkpoint().map_err(|_| ExportError::Cancelled)?;
         }
-        let p = if command == MAV_CMD_NAV_WAYPOINT {
-            params
-        } else {
-            [0.0; 4]
-        };
-        line(&mut out, k + 1, false, frame, command, p, w);
+        Ok(index)
+    };
+    let transit_params = |command| match command {
+        MAV_CMD_NAV_WAYPOINT => params,
+        _ => [0.0; 4],
+    };
+    for i in &mission.before {
+        let k = next()?;
+        line(
+            &mut out,
+            k,
+            false,
+            frame,
+            i.command,
+            transit_params(i.command),
+            &i.at,
+        );
+    }
+    for step in &steps {
+        let k = next()?;
+        match step {
+            Step::Waypoint { hold_s, .. } => {
+                let w = geo.next().unwrap_or(&nowhere);
+                let p = [hold_s.unwrap_or(params[0]), params[1], params[2], params[3]];
+                line(&mut out, k, false, frame, MAV_CMD_NAV_WAYPOINT, p, w);
+            }
+            _ => line(
+                &mut out,
+                k,
+                false,
+                MAV_FRAME_MISSION,
+                step.command(),
+                step.command_params(),
+                &nowhere,
+            ),
+        }
+    }
+    for i in &mission.after {
+        let k = next()?;
+        line(
+            &mut out,
+            k,
+            false,
+            frame,
+            i.command,
+            transit_params(i.command),
+            &i.at,
+        );
     }
     Ok(out)
 }

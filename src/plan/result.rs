@@ -251,6 +251,10 @@ pub struct PlanResult {
     pub mission_length_m: Option<f64>,
     /// Stage timings (ms).
     pub timings_ms: Timings,
+    /// With a camera: the photos along the path, and the GSD, overlaps and footprint
+    /// coverage they achieve.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub survey: Option<super::survey::SurveyReport>,
 }
 
 impl Timings {

@@ -147,6 +147,7 @@ pub(super) fn build(
                 metrics,
                 total: ms(clock.start),
             },
+            survey: None,
         },
         changes,
     })

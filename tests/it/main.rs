@@ -21,4 +21,5 @@ mod replan;
 mod saturation;
 mod shutdown;
 mod spacing;
+mod survey;
 mod viewer;
