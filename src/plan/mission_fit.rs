@@ -16,7 +16,7 @@ const TOLERANCE_STEPS: usize = 24;
 
 /// Why the mission cannot fit the budget.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("the mission needs at least {needed} items (waypoints and camera commands) even at the largest waypoint tolerance, {tolerance_m} m, and params.max_mission_items is {budget}: allow {needed} or more")]
+#[error("the mission needs at least {needed} items (waypoints, camera commands, and with a home the take-off, transit and landing) even at the largest waypoint tolerance, {tolerance_m} m, and params.max_mission_items is {budget}: allow {needed} or more")]
 pub struct DoesNotFit {
     /// Items of the mission at the largest tolerance.
     pub needed: usize,

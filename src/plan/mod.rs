@@ -107,6 +107,19 @@ pub fn plan(
     let path = fm2::plan_path(map, &zz.zigzag, &settings, control)?;
     let fm2_ms = elapsed_ms(t);
 
+    // The legs first: their items count against `params.max_mission_items`.
+    let transit = match (p.home, zz.flight_order, zz.mission_estimate_m) {
+        (Some(home), Some(order), Some(estimate)) => Some(transit::plan_transit(
+            map,
+            p,
+            limits,
+            home,
+            (order, estimate),
+            &path,
+            control,
+        )?),
+        _ => None,
+    };
     let t = Instant::now();
     let flight_level = adherence(map, p.flight_level_m, &path.points);
     let survey = match &p.survey {
@@ -124,8 +137,9 @@ pub fn plan(
     let waypoints = if survey.is_none() && p.max_mission_items.is_none() {
         simplify_on_planning_grid(&path, map, p, control)?
     } else {
+        let legs = transit.as_ref().map_or(0, TransitReport::mission_items);
         let count = |w: &crate::export::waypoints::Waypoints| {
-            crate::export::triggers::item_count(w, survey.as_ref())
+            crate::export::triggers::item_count(w, survey.as_ref()) + legs
         };
         mission_fit::fit(&path, map, p, survey.as_ref(), count, control)?.map_err(|e| {
             InvalidRequest(vec![crate::request::FieldError::new(
@@ -143,18 +157,6 @@ pub fn plan(
     )?;
     let path_length_m = crate::geometry::length3(&path.points);
     let metrics = elapsed_ms(t);
-    let transit = match (p.home, zz.flight_order, zz.mission_estimate_m) {
-        (Some(home), Some(order), Some(estimate)) => Some(transit::plan_transit(
-            map,
-            p,
-            limits,
-            home,
-            (order, estimate),
-            &path,
-            control,
-        )?),
-        _ => None,
-    };
     let mission_length_m = transit.as_ref().map(|t| t.out_m + path_length_m + t.back_m);
     control.report(Stage::Done, 1.0);
     let Fm2Timings {

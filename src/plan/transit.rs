@@ -69,6 +69,17 @@ pub struct TransitReport {
     pub back_waypoints: Vec<[f64; 3]>,
 }
 
+impl TransitReport {
+    /// The mission items the legs add to the survey's: the take-off, the leg out's
+    /// waypoints between home and the survey, the leg back's after the survey's last
+    /// waypoint, and the landing (as `export::mission` writes them).
+    pub fn mission_items(&self) -> usize {
+        1 + self.out_waypoints.len().saturating_sub(2)
+            + self.back_waypoints.len().saturating_sub(1)
+            + 1
+    }
+}
+
 /// The zigzag at `alpha_deg` in the order a mission flies it: DESIGN §1.2's without a
 /// home, the one of least [`coverage::Candidate::estimate`] with one.
 pub fn flown_zigzag(

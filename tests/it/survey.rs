@@ -283,3 +283,88 @@ fn the_qgc_survey_item_carries_the_camera_and_flies_fm2covers_own_items() {
     plain_plan.survey = None;
     assert!(qgc_survey_plan(&plain_plan, &r.waypoints, &options).is_err());
 }
+
+/// A survey flown from a home: the take-off and the leg out come before the first
+/// band's trigger, the leg back and the landing after the last band's stop, in both
+/// files, and the legs' items count against `params.max_mission_items`.
+#[test]
+fn a_survey_from_a_home_triggers_only_between_the_take_off_and_the_landing() {
+    let mut req = survey_request();
+    req.params.home = Some(serde_json::from_value(serde_json::json!([100, 100])).unwrap());
+    let r = plan_request(&req, &Limits::default(), &Control::new()).expect("plans");
+    let t = r.transit.as_ref().expect("a transit report");
+    let s = r.survey.as_ref().unwrap();
+    let text = wpl(
+        &r,
+        &r.waypoints,
+        &MissionOptions::default(),
+        &Control::new(),
+    )
+    .unwrap();
+    let cmds: Vec<u16> = wpl_commands(&text).iter().map(|c| c.0).collect();
+    let plan =
+        serde_json::to_value(qgc_plan(&r, &r.waypoints, &MissionOptions::default()).unwrap())
+            .unwrap();
+    let items: Vec<u16> = plan["mission"]["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|i| i["command"].as_u64().unwrap() as u16)
+        .collect();
+    // The same items in the same order in both files (WPL's item 0 is home).
+    assert_eq!(items[0], 22);
+    assert_eq!(items, cmds);
+    assert_eq!(*items.last().unwrap(), 21);
+    let first = items.iter().position(|&c| c == 206).unwrap();
+    let last = items.iter().rposition(|&c| c == 206).unwrap();
+    let out_wps = t.out_waypoints.len() - 2;
+    let back_wps = t.back_waypoints.len() - 1;
+    // Take-off, the leg out, then the first band's entry waypoint and its 206.
+    assert_eq!(first, 1 + out_wps + 1, "{items:?}");
+    // The last exit's stop, then the leg back and the landing.
+    assert_eq!(items.len() - 1 - last, back_wps + 1, "{items:?}");
+    assert_eq!(
+        items.iter().filter(|&&c| c == 206).count(),
+        2 * s.bands.len()
+    );
+    let jumps: Vec<u64> = plan["mission"]["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|i| i["doJumpId"].as_u64().unwrap())
+        .collect();
+    assert_eq!(jumps, (1..=items.len() as u64).collect::<Vec<_>>());
+
+    // QGroundControl's Survey sits between the legs, holding only the survey's items.
+    let editable =
+        fm2cover::export::qgc_survey::qgc_survey_plan(&r, &r.waypoints, &MissionOptions::default())
+            .unwrap();
+    let e = editable["mission"]["items"].as_array().unwrap();
+    assert_eq!(e.len(), 1 + out_wps + 1 + back_wps + 1);
+    assert_eq!(
+        (
+            e[0]["command"].as_u64(),
+            e.last().unwrap()["command"].as_u64()
+        ),
+        (Some(22), Some(21))
+    );
+    let inner = e[1 + out_wps]["TransectStyleComplexItem"]["Items"]
+        .as_array()
+        .unwrap();
+    assert_eq!(inner.len(), items.len() - (1 + out_wps) - (back_wps + 1));
+    assert_eq!(inner[0]["doJumpId"].as_u64(), Some(2 + out_wps as u64));
+
+    let whole = items.len();
+    assert_eq!(
+        whole,
+        fm2cover::export::triggers::item_count(&r.waypoints, Some(s)) + t.mission_items()
+    );
+    req.params.max_mission_items = Some((whole - 5) as u64);
+    let fit = plan_request(&req, &Limits::default(), &Control::new()).expect("fits");
+    let plan = qgc_plan(&fit, &fit.waypoints, &MissionOptions::default()).unwrap();
+    assert!(
+        plan.mission.items.len() <= whole - 5,
+        "{}",
+        plan.mission.items.len()
+    );
+}
