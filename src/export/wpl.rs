@@ -62,10 +62,10 @@ pub fn wpl(
     // transit and landing.
     let mut index = 0;
     let mut next = || {
-        index += 1;
         if index % super::POLL_EVERY == 0 {
             control.checkpoint().map_err(|_| ExportError::Cancelled)?;
         }
+        index += 1;
         Ok(index)
     };
     let transit_params = |command| match command {
