@@ -246,9 +246,9 @@ async function main() {
     // Open a GeoTIFF (written by GDAL: scripts/dem/terrain.py's terrain, EPSG:4326,
     // tiled Deflate) as a drop would: its terrain is drawn, an area drawn on it plans.
     await page.setInputFiles('#dem-file', join(root, 'tests', 'browser', 'terrain-4326.tif'));
-    await page.waitForFunction(() => ['ready', 'error'].includes(document.body.dataset.state)
-      && /terrain-4326/.test(document.getElementById('scenario-note').textContent));
-    const note = await page.textContent('#scenario-note');
+    await page.waitForFunction(() => document.body.dataset.state === 'error'
+      || (document.body.dataset.state === 'ready' && /terrain-4326/.test(document.getElementById('scenario-note').textContent)));
+    const note = `${await page.textContent('#scenario-note')} ${await page.textContent('#status')}`;
     check(/a \d+ × \d+ grid of 10 m cells/.test(note), 'a GeoTIFF opened in the page becomes the map', note);
     for (const [fx, fy] of [[0.35, 0.35], [0.65, 0.35], [0.65, 0.65], [0.35, 0.65]]) {
       await page.mouse.click(map.x + map.width * fx, map.y + map.height * fy);

@@ -550,3 +550,16 @@ fn bad_hgt_files_and_names_are_refused_at_their_pointers() {
     ));
     assert_eq!(e[0].pointer, "/map");
 }
+
+#[test]
+fn a_dem_without_an_area_is_the_map_of_its_whole_extent() {
+    let spec: fm2cover::request::MapSpec =
+        serde_json::from_value(json!({"geotiff": b64(&tiff_4326())})).unwrap();
+    let map = spec.parse(&Limits::default()).expect("the whole DEM");
+    // 200 × 160 pixels of 1″ at 46.5° N: about 4265 × 4940 m, at 10 m cells.
+    assert_eq!(map.cell_size(), 10.0);
+    assert!((425..=432).contains(&map.width()), "{}", map.width());
+    assert!((493..=497).contains(&map.height()), "{}", map.height());
+    let dem = map.dem().unwrap();
+    assert_eq!(dem.window, [0, 0, 200, 160]);
+}

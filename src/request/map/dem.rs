@@ -119,15 +119,14 @@ pub(super) fn grid(
     }
     let (nx, ny) = (nx as usize, ny as usize);
     let (window, short) = window_for(&raster, &origin, rect);
-    if !short.is_none() {
-        let what = if ring.is_some() {
-            format!("the area plus its {margin:.0} m margin")
-        } else {
-            "the map".to_string()
-        };
+    // Without an area the map is the bounding box of the whole DEM in the frame: its
+    // corners overhang the DEM's curved edges by a few metres, and are filled.
+    if !short.is_none() && ring.is_some() {
         errors.push(FieldError::new(
             at,
-            format!("the DEM does not cover {what}: it falls short by {short}"),
+            format!(
+                "the DEM does not cover the area plus its {margin:.0} m margin: it falls short by {short}"
+            ),
         ));
         return None;
     }
