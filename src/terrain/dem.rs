@@ -149,6 +149,25 @@ pub fn window_for(raster: &GeoRaster, origin: &GeoOrigin, rect: Rect) -> (Window
             }
         }
     }
+    if !(lo[0] <= hi[0] && lo[1] <= hi[1]) {
+        // No boundary point maps to a pixel (coordinates beyond any CRS's range).
+        let none = Window {
+            c0: 0,
+            r0: 0,
+            cols: 1,
+            rows: 1,
+        };
+        let all = f64::INFINITY;
+        return (
+            none,
+            Shortfall {
+                west: all,
+                east: all,
+                south: all,
+                north: all,
+            },
+        );
+    }
     let clamp = |v: f64, n: usize| v.clamp(0.0, (n - 1) as f64) as usize;
     let (c0, c1) = (
         clamp(lo[0].floor() - 1.0, raster.width),
@@ -161,8 +180,8 @@ pub fn window_for(raster: &GeoRaster, origin: &GeoOrigin, rect: Rect) -> (Window
     let window = Window {
         c0,
         r0,
-        cols: c1 - c0 + 1,
-        rows: r1 - r0 + 1,
+        cols: c1.saturating_sub(c0) + 1,
+        rows: r1.saturating_sub(r0) + 1,
     };
     (window, short)
 }

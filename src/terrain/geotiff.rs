@@ -77,6 +77,16 @@ pub fn parse_geotiff(bytes: Vec<u8>) -> Result<GeoRaster, DemError> {
             }
             None => None,
         };
+    let corner = |c: f64, r: f64| crs.to_lon_lat(x0 + c * dx, y0 + r * dy);
+    let (wf, hf) = (width as f64, height as f64);
+    for [lon, lat] in [corner(-0.5, -0.5), corner(wf, hf)] {
+        if !(lon.abs() <= 360.0 && lat.abs() <= 90.0) {
+            return Err(DemError::Corrupt(format!(
+                "the raster's corners lie outside EPSG:{} (lon {lon}, lat {lat})",
+                crs.epsg()
+            )));
+        }
+    }
     let chunk = d.chunk_dimensions();
     if chunk.0 == 0 || chunk.1 == 0 {
         return Err(DemError::Corrupt("a chunk of zero size".into()));

@@ -563,3 +563,39 @@ fn a_dem_without_an_area_is_the_map_of_its_whole_extent() {
     let dem = map.dem().unwrap();
     assert_eq!(dem.window, [0, 0, 200, 160]);
 }
+
+#[test]
+fn absurd_areas_and_origins_over_a_dem_are_refused_without_a_panic() {
+    let tiff = b64(&tiff_4326());
+    let mut v = request(json!({"geotiff": tiff, "origin": {"lat": 95.0, "lon": 7.5}}));
+    assert_eq!(errors(&v)[0].pointer, "/map/origin");
+    v["map"] = json!({"geotiff": tiff});
+    v["area"] = json!({"polygon": [[0, 0], [1e300, 0], [1e300, 1e300]]});
+    assert!(!errors(&v).is_empty());
+    v["area"] = json!({"polygon": [[0, 0], [1e6, 0], [1e6, 1e6]]});
+    let e = errors(&v);
+    assert!(
+        e[0].pointer == "/map/geotiff" || e[0].pointer == "/map",
+        "{e:?}"
+    );
+    v["area"] =
+        json!({"type": "Polygon", "coordinates": [[[170, 80], [171, 80], [171, 81], [170, 80]]]});
+    let e = errors(&v);
+    assert!(e[0].message.contains("falls short by"), "{e:?}");
+    v["map"]["cell_size_m"] = json!(0.01);
+    assert!(!errors(&v).is_empty());
+}
+
+#[test]
+fn a_raster_placed_beyond_its_crs_is_refused() {
+    let g = Geo {
+        epsg: 32632,
+        grid: Some([1e300, 1e300, 1.0, 1.0]),
+        matrix: None,
+        point: false,
+        nodata: None,
+    };
+    let bytes = geotiff_f32(10, 10, &[1.0; 100], &g, Compression::Uncompressed);
+    let e = first_error(&bytes);
+    assert!(e.message.contains("outside EPSG:32632"), "{e}");
+}

@@ -77,6 +77,10 @@ pub(super) fn grid(
     }
     let before = errors.len();
     let raster = read_raster(file, errors)?;
+    if spec.origin.is_some_and(|o| !o.is_valid()) {
+        // Said at /map/origin by the map's placement check.
+        return None;
+    }
     let d = hint
         .and_then(|h| h.band_spacing_m)
         .filter(|d| d.is_finite() && *d > 0.0)
