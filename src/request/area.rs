@@ -107,6 +107,16 @@ impl AreaPolygon {
     }
 }
 
+/// The first vertex of a GeoJSON area as an origin, when it is a usable one.
+pub(super) fn first_vertex(area: &AreaSpec) -> Option<GeoOrigin> {
+    let p = area.coordinates.as_ref()?.first()?.first()?;
+    let o = GeoOrigin {
+        lon: *p.first()?,
+        lat: *p.get(1)?,
+    };
+    o.is_valid().then_some(o)
+}
+
 /// A coordinate in few characters: plain when ordinary, in scientific notation
 /// when huge (1e300 written out is 301 digits).
 fn short(v: f64) -> String {

@@ -87,11 +87,15 @@ impl PlanRequest {
             band_spacing_m: self.params.band_spacing_m,
         };
         let map = map::parse_map(&self.map, Some(hint), limits, &mut errors);
-        // A DEM file's map sets its own origin when the request gives none.
+        // A DEM file's map sets its own origin when the request gives none. When it
+        // could not be built, its errors say why: the area is checked around its own
+        // first vertex rather than refused for want of an origin.
+        let dem = self.map.geotiff.is_some() || self.map.hgt.is_some();
         let origin = self
             .map
             .origin
-            .or_else(|| map.as_ref().and_then(|m| m.origin().copied()));
+            .or_else(|| map.as_ref().and_then(|m| m.origin().copied()))
+            .or_else(|| dem.then(|| area::first_vertex(&self.area)).flatten());
         let area = area::parse_area(
             &self.area,
             origin.as_ref(),

@@ -443,9 +443,13 @@ fn every_bad_geotiff_is_a_clear_error_at_its_pointer() {
         ),
     ];
     for (name, bytes, words) in cases {
-        let e = first_error(&bytes);
+        let all = errors(&request(json!({"geotiff": b64(&bytes)})));
+        let e = &all[0];
         assert_eq!(e.pointer, "/map/geotiff", "{name}: {e}");
         assert!(e.message.contains(words), "{name}: {e}");
+        // The file's error alone: the GeoJSON area is not also refused for want of
+        // the origin the DEM would have set.
+        assert_eq!(all.len(), 1, "{name}: {all:?}");
     }
 }
 
