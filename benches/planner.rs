@@ -89,18 +89,21 @@ fn differential_evolution(cr: &mut Criterion) {
     cr.bench_function("de/paper", |b| b.iter(run));
 }
 
-/// The angle search as a plan runs it (DE, then the scan and its refinements) on the
-/// example and the bench areas, each checked first against a 0.01° sweep; and the
-/// scan alone on the example.
-fn angle_optimum(cr: &mut Criterion) {
-    let limits = Limits::default();
+/// The bench areas besides the example: four larger ones (0.9–1.2 km²) and two of the
+/// example's size (118 × 87 cells of 10 m) on other terrain.
+const AREAS: [&str; 6] = [
+    "coastal_block",
+    "field_notched",
+    "quarry_u",
+    "river_corridor",
+    "hillside_strip",
+    "vineyard_notch",
+];
+
+/// The example, then each of [`AREAS`] read from benches/fixtures/area_NAME.json.
+fn bench_areas() -> Vec<(String, fm2cover::request::PlanRequest)> {
     let mut areas = vec![("paper".to_string(), examples::paper())];
-    for name in [
-        "coastal_block",
-        "field_notched",
-        "quarry_u",
-        "river_corridor",
-    ] {
+    for name in AREAS {
         let path = format!(
             "{}/benches/fixtures/area_{name}.json",
             env!("CARGO_MANIFEST_DIR")
@@ -108,7 +111,73 @@ fn angle_optimum(cr: &mut Criterion) {
         let text = std::fs::read_to_string(path).unwrap();
         areas.push((name.to_string(), serde_json::from_str(&text).unwrap()));
     }
-    for (name, req) in areas {
+    areas
+}
+
+/// The whole plan of each bench area but the example (`plan/paper` is in
+/// [`fm2_and_plan`]), checked first: α is the angle search's, the cost is Ct there
+/// recomputed independently, every path point is free, and the path covers the area.
+fn plan_areas(cr: &mut Criterion) {
+    let limits = Limits::default();
+    let areas = bench_areas();
+    print_stage_medians("paper", &areas[0].1, &limits);
+    for (name, req) in areas.into_iter().skip(1) {
+        let mission = req.parse(&limits).unwrap();
+        let reference = plan::plan_request(&req, &limits, &Control::new()).unwrap();
+        let p = &mission.params;
+        let ct = coverage::cost(
+            mission.area.vertices(),
+            reference.alpha_deg,
+            p.band_spacing_m,
+        );
+        assert!((reference.cost_m - ct).abs() < 1e-9 * ct, "{name}");
+        assert!(reference.path.iter().all(|q| mission.map.is_free_point(*q)));
+        assert!(reference.coverage.covered_fraction > 0.97, "{name}");
+        print_stage_medians(&name, &req, &limits);
+        cr.bench_function(&format!("plan/{name}"), |b| {
+            b.iter(|| {
+                let r = plan::plan_request(black_box(&req), &limits, &Control::new()).unwrap();
+                assert_eq!(r.alpha_deg, reference.alpha_deg);
+                r
+            })
+        });
+    }
+}
+
+/// Each stage's median over 21 plans of `req`, for the README's account of where a
+/// plan's time goes.
+fn print_stage_medians(name: &str, req: &fm2cover::request::PlanRequest, limits: &Limits) {
+    let runs: Vec<plan::PlanResult> = (0..21)
+        .map(|_| plan::plan_request(req, limits, &Control::new()).unwrap())
+        .collect();
+    let median = |f: &dyn Fn(&plan::Timings) -> f64| {
+        let mut v: Vec<f64> = runs.iter().map(|r| f(&r.timings_ms)).collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    println!(
+        "plan/{name}, stage medians of 21 plans, ms: validate {:.3}, DE {:.3}, optimum {:.3}, \
+         velocity {:.3}, flight level {:.3}, arrival {:.3}, descent {:.3}, metrics {:.3}, \
+         total {:.3}; FM² on {} cells",
+        median(&|t| t.validate),
+        median(&|t| t.de),
+        median(&|t| t.optimum),
+        median(&|t| t.velocity),
+        median(&|t| t.flight_level),
+        median(&|t| t.arrival),
+        median(&|t| t.descent),
+        median(&|t| t.metrics),
+        median(&|t| t.total),
+        runs[0].fm2_cells,
+    );
+}
+
+/// The angle search as a plan runs it (DE, then the scan and its refinements) on the
+/// example and the bench areas, each checked first against a 0.01° sweep; and the
+/// scan alone on the example.
+fn angle_optimum(cr: &mut Criterion) {
+    let limits = Limits::default();
+    for (name, req) in bench_areas() {
         let mission = req.parse(&limits).unwrap();
         let (poly, p) = (mission.area.vertices(), &mission.params);
         let d = p.band_spacing_m;
@@ -354,6 +423,7 @@ criterion_group!(
     angle_optimum,
     fmm_3d,
     fm2_and_plan,
+    plan_areas,
     replan_mid_mission
 );
 criterion_main!(benches);

@@ -1,14 +1,15 @@
-//! The camera footprint of a path over the area, measured on horizontal scanlines:
-//! on each row, the intervals the path's capsules (segment ⊕ disc of the half width)
-//! cut from the row, merged and intersected with the polygon's own intervals.
+//! The camera footprint of a path over the area, measured on scanlines across the
+//! path's main direction (x or y): on each row, the intervals the path's capsules
+//! (segment ⊕ disc of the half width) cut from the row, merged and intersected with
+//! the polygon's own intervals.
 //!
 //! A boolean union of the buffered path (geo) took 10 s and more on large plans and
 //! could not be interrupted; here the work is Σ over rows of the edges and segments
 //! that span the row, and the caller's [`Control`] is polled on every row. Rows are
-//! half width / 32 high (D/64), and the covered fraction is the covered length over
+//! half width / 16 high (D/32), and the covered fraction is the covered length over
 //! the polygon's length summed over the same rows, scaled by the exact area of the
 //! slab the rows span: exactly 1 where the footprint holds the whole area, exact
-//! where the covered length is linear in y, 0.06 % high on a lone disc (its top and
+//! where the covered length is linear in y, 0.17 % high on a lone disc (its top and
 //! bottom), and within one row's height along an edge parallel to the rows.
 
 use std::f64::consts::PI;
@@ -22,8 +23,10 @@ use crate::control::{Cancelled, Control};
 /// dense path (a flown path has a point every 0.4 cells) shrinks to its corners.
 const SIMPLIFY_FRACTION: f64 = 0.002;
 
-/// Rows per half width: the row height is `half_width / ROWS_PER_HALF_WIDTH`.
-const ROWS_PER_HALF_WIDTH: f64 = 32.0;
+/// Rows per half width: the row height is `half_width / ROWS_PER_HALF_WIDTH`. On the
+/// bench areas 16 rows are within 3·10⁻⁵ of 512 rows' covered fraction, as 32 were,
+/// at half the cost.
+const ROWS_PER_HALF_WIDTH: f64 = 16.0;
 
 /// Most rows measured: a tiny half width over a tall area gets taller rows
 /// instead of unbounded work.
@@ -56,8 +59,8 @@ pub(crate) struct Rows {
 impl Rows {
     /// The rows of a footprint of `half_width` over an area from `y_lo` to `y_hi`,
     /// to be measured between `from` and `to` (where both the area and the path
-    /// are): rows of at most half_width / 32 tiling [y_lo, y_hi]; if that is more
-    /// than [`MAX_ROWS`], rows of half_width / 32 from `y_lo` when there are few
+    /// are): rows of at most half_width / 16 tiling [y_lo, y_hi]; if that is more
+    /// than [`MAX_ROWS`], rows of half_width / 16 from `y_lo` when there are few
     /// enough between `from` and `to`, else [`MAX_ROWS`] rows tiling [from, to].
     pub(crate) fn new(y_lo: f64, y_hi: f64, half_width: f64, from: f64, to: f64) -> Self {
         let h = half_width / ROWS_PER_HALF_WIDTH;
@@ -431,12 +434,27 @@ pub(crate) fn proper_area(ring: &[[f64; 2]]) -> Option<f64> {
     (area > 0.0).then_some(area)
 }
 
+/// Whether the segments run mostly along the rows (x): their length along x exceeds
+/// that along y.
+fn runs_along_rows(segments: &[[[f64; 2]; 2]]) -> bool {
+    let (along, across) = segments.iter().fold((0.0, 0.0), |(x, y), s| {
+        (x + (s[1][0] - s[0][0]).abs(), y + (s[1][1] - s[0][1]).abs())
+    });
+    along > across
+}
+
+/// A point turned by 90° about the origin: exact in floating point, and the area,
+/// the path's footprint and their overlap turn with it.
+fn quarter_turn(p: [f64; 2]) -> [f64; 2] {
+    [-p[1], p[0]]
+}
+
 /// Fraction of the polygon's area within `half_width_m` of the 2D polyline
 /// `path_xy`: the camera footprint of the flown path (buffer by D/2, round caps and
 /// joins). Returns (area of the polygon in m², covered fraction in [0, 1]).
 ///
-/// Measured on rows (see the module's note on accuracy); `control` is polled on
-/// every row. Non-finite points split the path, and a lone point photographs a
+/// Measured on rows (see the module's note on accuracy) across the path's main
+/// direction, x or y; `control` is polled on every row. Non-finite points split the path, and a lone point photographs a
 /// disc. A polygon that is degenerate (fewer than 3 vertices, zero area,
 /// non-finite) gives (0, 0); an empty path or a half width that is not positive and
 /// finite gives (area, 0).
@@ -453,7 +471,18 @@ pub fn footprint_coverage(
     if !(half_width_m > 0.0 && half_width_m.is_finite()) {
         return Ok((area, 0.0));
     }
-    let mut path = PathRows::new(segments(path_xy, half_width_m), half_width_m);
+    let mut segments = segments(path_xy, half_width_m);
+    // Rows across the path's main direction: a row then meets each pass of the path
+    // a few segments deep, where rows along it would meet every segment of a pass.
+    let turned;
+    let ring = if runs_along_rows(&segments) {
+        segments.iter_mut().for_each(|s| *s = s.map(quarter_turn));
+        turned = ring.iter().copied().map(quarter_turn).collect::<Vec<_>>();
+        &turned[..]
+    } else {
+        ring
+    };
+    let mut path = PathRows::new(segments, half_width_m);
     let Some((f_lo, f_hi)) = path.y_range() else {
         return Ok((area, 0.0));
     };

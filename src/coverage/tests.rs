@@ -995,7 +995,7 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(32))]
 
     /// The rows' true circles are a little larger than geo's polygonal ones, and
-    /// the rows are within 0.06 % on a lone disc: 0.5 % of the area between the two.
+    /// the rows are within 0.17 % on a lone disc: 0.5 % of the area between the two.
     #[test]
     fn footprint_rows_match_geo_buffering_on_random_stars_and_paths(
         poly in star_strategy(), path in path_strategy(), r in 10.0f64..120.0,

@@ -2,6 +2,7 @@
 //! W0 around the zigzag, the velocity map W, the flight-level imposition, arrival
 //! times from the goal and the path by gradient descent.
 
+pub mod ceiling;
 pub mod corridor;
 pub mod planner;
 pub mod refine;
