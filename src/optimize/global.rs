@@ -53,6 +53,9 @@ pub struct ScanOutcome {
     pub refined: usize,
     /// Objective evaluations in all: samples and refinement.
     pub evaluations: usize,
+    /// The evaluation budget cut the scan short: breakpoints were merged, or basins
+    /// left unrefined or refined less finely (see [`minimize_scan_within`]).
+    pub cut_short: bool,
 }
 
 /// Why [`minimize_scan`] did not run or did not finish.
@@ -135,7 +138,46 @@ pub fn minimize_scan<F: Fn(f64) -> f64 + Sync>(
     settings: &ScanSettings,
     control: &Control,
 ) -> Result<ScanOutcome, ScanError> {
-    let xs = sample_points(interval, breakpoints, settings)?;
+    minimize_scan_within(
+        objective,
+        interval,
+        breakpoints,
+        settings,
+        usize::MAX,
+        control,
+    )
+}
+
+/// [`minimize_scan`] with at most `budget` objective evaluations.
+///
+/// When the samples and the refinements would need more (many breakpoints: a
+/// polygon of thousands of long edges), fewer basins are refined (at most a
+/// quarter of the budget goes to them, [`REFINE_EVALUATIONS`] each), and the samples
+/// are thinned to the rest: the sorted grid and breakpoint sides are kept greedily
+/// no closer than a gap, the least gap that leaves few enough. The refinements then
+/// stop once the budget is spent. The outcome says `cut_short`; it is still the
+/// least value seen, and never above the best sample kept.
+pub fn minimize_scan_within<F: Fn(f64) -> f64 + Sync>(
+    objective: F,
+    interval: &Interval,
+    breakpoints: &[f64],
+    settings: &ScanSettings,
+    budget: usize,
+    control: &Control,
+) -> Result<ScanOutcome, ScanError> {
+    let mut xs = sample_points(interval, breakpoints, settings)?;
+    let mut max_refined = settings.max_refined.max(1);
+    let planned = xs
+        .len()
+        .saturating_add(max_refined.saturating_mul(REFINE_EVALUATIONS));
+    let thinned = planned > budget;
+    if thinned {
+        max_refined = max_refined.min((budget / (4 * REFINE_EVALUATIONS)).max(1));
+        let room = budget
+            .saturating_sub(max_refined * REFINE_EVALUATIONS)
+            .max(2);
+        xs = thin(&xs, room, settings.tolerance);
+    }
     // The samples on the rayon pool, in order; a checkpoint before each chunk.
     let mut fs = Vec::with_capacity(xs.len());
     for chunk in xs.chunks(CHECK_EVERY) {
@@ -143,12 +185,18 @@ pub fn minimize_scan<F: Fn(f64) -> f64 + Sync>(
         fs.par_extend(chunk.par_iter().map(|&x| nan_as_inf(objective(x))));
     }
     let mut counter = Counter::new(&objective, interval, control);
+    counter.limit = budget.saturating_sub(xs.len());
     let mut best = best_sample(&xs, &fs);
     let mut minima = local_minima(&fs, interval.periodic, settings.margin);
-    minima.truncate(settings.max_refined.max(1));
+    minima.truncate(max_refined);
+    let mut refined = 0;
     for &i in &minima {
+        if counter.exhausted() {
+            break;
+        }
         let (a, c) = neighbours(&xs, i, interval);
         let (x, f) = golden(&mut counter, a, (xs[i], fs[i]), c, settings.tolerance)?;
+        refined += 1;
         if f < best.1 {
             best = (x, f);
         }
@@ -157,9 +205,41 @@ pub fn minimize_scan<F: Fn(f64) -> f64 + Sync>(
         x: counter.wrap(best.0),
         cost: best.1,
         samples: xs.len(),
-        refined: minima.len(),
+        refined,
         evaluations: xs.len() + counter.evaluations,
+        cut_short: thinned || counter.cut || refined < minima.len(),
     })
+}
+
+/// Evaluations a golden-section refinement takes from a bracket of two grid steps
+/// to the tolerance, as [`minimize_scan_within`] plans its budget: 2·0.25° down to
+/// 10⁻⁶° takes 27.
+pub const REFINE_EVALUATIONS: usize = 30;
+
+/// The sorted `xs` thinned to at most `room` points: kept greedily, each at least a
+/// gap beyond the last kept one, with the least gap (found by bisection between
+/// `tolerance` and the whole span) that keeps few enough.
+fn thin(xs: &[f64], room: usize, tolerance: f64) -> Vec<f64> {
+    let keep = |gap: f64| {
+        let mut kept: Vec<f64> = Vec::with_capacity(room.min(xs.len()));
+        for &x in xs {
+            if kept.last().is_none_or(|&p| x - p >= gap) {
+                kept.push(x);
+            }
+        }
+        kept
+    };
+    let span = xs.last().zip(xs.first()).map_or(0.0, |(b, a)| b - a);
+    let (mut lo, mut hi) = (tolerance, span.max(tolerance));
+    for _ in 0..64 {
+        let mid = 0.5 * (lo + hi);
+        if keep(mid).len() <= room {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    keep(hi)
 }
 
 /// Refines a known point `x` by golden section within `half_width` of it (clipped
@@ -199,6 +279,7 @@ pub fn refine<F: Fn(f64) -> f64>(
         samples: 1,
         refined: 1,
         evaluations: counter.evaluations,
+        cut_short: false,
     })
 }
 
@@ -273,6 +354,10 @@ struct Counter<'a, F> {
     interval: &'a Interval,
     control: &'a Control,
     evaluations: usize,
+    /// Most evaluations allowed.
+    limit: usize,
+    /// A refinement stopped at the limit before its tolerance.
+    cut: bool,
 }
 
 impl<'a, F: Fn(f64) -> f64> Counter<'a, F> {
@@ -282,7 +367,14 @@ impl<'a, F: Fn(f64) -> f64> Counter<'a, F> {
             interval,
             control,
             evaluations: 0,
+            limit: usize::MAX,
+            cut: false,
         }
+    }
+
+    /// Whether the limit is reached.
+    fn exhausted(&self) -> bool {
+        self.evaluations >= self.limit
     }
 
     /// x in the interval: on a circle, modulo the period.
@@ -385,6 +477,10 @@ fn golden<F: Fn(f64) -> f64>(
 ) -> Result<(f64, f64), Cancelled> {
     let (mut b, mut fb) = b;
     while c - a > tolerance {
+        if counter.exhausted() {
+            counter.cut = true;
+            break;
+        }
         // Probe the larger side, so the bracket shrinks by the golden ratio.
         let x = if c - b > b - a {
             b + GOLDEN * (c - b)
@@ -569,5 +665,52 @@ mod tests {
         }
         c.cancel();
         assert_eq!(run(&ok, &settings(0.1), &c), Err(ScanError::Cancelled));
+    }
+
+    /// Thousands of breakpoints over a rippled objective with one deep, wide basin:
+    /// a budget below what the scan wants holds it to the budget, says so, and still
+    /// finds the basin's minimum; an ample budget changes nothing.
+    #[test]
+    fn a_budget_bounds_the_evaluations_and_is_reported_when_it_cuts() {
+        let f = |x: f64| 10.0 + 0.01 * (x * 7.0).sin() + ((x - 123.4) / 20.0).powi(2).min(4.0);
+        let interval = Interval {
+            lo: 0.0,
+            hi: 360.0,
+            periodic: true,
+        };
+        let breaks: Vec<f64> = (0..20_000).map(|k| k as f64 * 0.018 + 0.003).collect();
+        let s = ScanSettings {
+            step: 0.25,
+            tolerance: 1e-6,
+            margin: 0.02,
+            max_refined: 64,
+        };
+        let full = minimize_scan(f, &interval, &breaks, &s, &Control::new()).unwrap();
+        assert!(!full.cut_short && full.evaluations > 40_000, "{full:?}");
+        let same = minimize_scan_within(f, &interval, &breaks, &s, 100_000, &Control::new());
+        assert_eq!(same.unwrap(), full);
+        // 2,000 evaluations still sample finer than the ripple's period (0.9°); 500
+        // do not, and may land in a ripple next to the best one (depth 0.02).
+        for (budget, within) in [(2_000, 1e-3), (500, 0.02)] {
+            let cut = minimize_scan_within(f, &interval, &breaks, &s, budget, &Control::new());
+            let cut = cut.unwrap();
+            assert!(
+                cut.cut_short && cut.evaluations <= budget,
+                "{budget}: {cut:?}"
+            );
+            let excess = cut.cost - full.cost;
+            assert!(
+                (0.0..within).contains(&excess),
+                "{budget}: {} vs {}",
+                cut.cost,
+                full.cost
+            );
+            assert!(
+                (cut.x - full.x).abs() < 1.0,
+                "{budget}: {} vs {}",
+                cut.x,
+                full.x
+            );
+        }
     }
 }

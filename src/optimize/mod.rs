@@ -9,7 +9,9 @@ pub use de::{
     minimize, minimize_serial, Boundary, Bounds, DeError, DeOutcome, DeSettings, Evaluation,
     MIN_POPULATION,
 };
-pub use global::{minimize_scan, refine, Interval, ScanError, ScanOutcome, ScanSettings};
+pub use global::{
+    minimize_scan, minimize_scan_within, refine, Interval, ScanError, ScanOutcome, ScanSettings,
+};
 pub use statistics::Statistics;
 
 #[cfg(test)]

@@ -21,6 +21,24 @@ pub const SCAN: ScanSettings = ScanSettings {
     max_refined: 64,
 };
 
+/// Ct evaluations the scan may make on a polygon of `vertices`: at least
+/// [`MIN_SCAN_EVALUATIONS`], and [`SCAN_VERTEX_EVALUATIONS`] over the vertex count
+/// (an evaluation costs time linear in the vertices). The scan samples the 1440 grid
+/// points and both sides of each breakpoint (a few per vertex), and refines at most
+/// 64 basins of some 30 evaluations: areas of up to a few hundred vertices stay far
+/// below it. On a star of 10,000 long spikes it holds the scan to 3.3 times DE's
+/// 600 evaluations.
+pub fn scan_budget(vertices: usize) -> usize {
+    let by_size = (SCAN_VERTEX_EVALUATIONS / vertices.max(1) as f64) as usize;
+    by_size.max(MIN_SCAN_EVALUATIONS)
+}
+
+/// The least evaluation budget of the scan, whatever the polygon.
+pub const MIN_SCAN_EVALUATIONS: usize = 2_000;
+
+/// Vertex-evaluations the scan may spend: 2·10⁷ is some 7 s of Ct at 350 ns a vertex.
+pub const SCAN_VERTEX_EVALUATIONS: f64 = 2e7;
+
 /// The angle chosen, with the reports and timings of both stages.
 #[derive(Debug, Clone)]
 pub struct AngleSearch {
@@ -69,7 +87,8 @@ pub fn search(
     let t = Instant::now();
     let interval = Interval { lo, hi, periodic };
     let breaks = coverage::breakpoints(polygon, d);
-    let scan = optimize::minimize_scan(ct, &interval, &breaks, &SCAN, control)?;
+    let budget = scan_budget(polygon.len());
+    let scan = optimize::minimize_scan_within(ct, &interval, &breaks, &SCAN, budget, control)?;
     let de_best = outcome.best.cost;
     let (best, found_by, evaluations) = if scan.cost <= de_best {
         (scan, OptimumSource::Scan, scan.evaluations)
@@ -91,6 +110,8 @@ pub fn search(
         breakpoints: breaks.len(),
         refined: scan.refined,
         grid_step_deg: SCAN.step,
+        evaluation_budget: budget,
+        cut_short: scan.cut_short,
     };
     Ok(AngleSearch {
         alpha_deg: best.x,

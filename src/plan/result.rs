@@ -72,6 +72,15 @@ pub struct OptimumReport {
     pub refined: usize,
     /// The scan's grid step (degrees).
     pub grid_step_deg: f64,
+    /// Most Ct evaluations the scan may make, from the polygon's size
+    /// (`plan::angle::scan_budget`; 0 in results written before it was reported).
+    #[serde(default)]
+    pub evaluation_budget: usize,
+    /// The budget cut the scan short (breakpoints merged, basins left unrefined):
+    /// only then may α miss the optimum by more than 0.01 %. Areas of a few hundred
+    /// vertices never reach it.
+    #[serde(default)]
+    pub cut_short: bool,
 }
 
 /// Flight-level adherence of the returned path against the ideal path
