@@ -113,31 +113,49 @@ fn front_overlaps<'a>(shots: &'a [Photo], survey: &'a Survey) -> impl Iterator<I
 }
 
 /// Side overlaps: each photo on a band against the nearest photo on the next band,
-/// where the two footprints meet along the track.
+/// where the two footprints meet along the track. The next band's photos are sorted
+/// along the band, so each search looks at a few neighbours only.
 fn side_overlaps(shots: &[Photo], survey: &Survey) -> Vec<f64> {
-    let on = |k: usize| shots.iter().filter(move |p| p.band == Some(k));
     let bands = shots
         .iter()
         .filter_map(|p| p.band)
         .max()
         .map_or(0, |b| b + 1);
+    let mut on: Vec<Vec<&Photo>> = vec![Vec::new(); bands];
+    for p in shots {
+        if let Some(b) = p.band {
+            on[b].push(p);
+        }
+    }
+    let xy = |p: &Photo| [p.position[0], p.position[1]];
     let mut out = Vec::new();
     for k in 0..bands.saturating_sub(1) {
-        for p in on(k) {
-            let h = p.heading_deg.to_radians();
-            let (u, n) = ([h.cos(), h.sin()], [-h.sin(), h.cos()]);
-            let nearest = on(k + 1).min_by(|a, b| {
-                let da = (a.position[0] - p.position[0]).hypot(a.position[1] - p.position[1]);
-                let db = (b.position[0] - p.position[0]).hypot(b.position[1] - p.position[1]);
-                da.total_cmp(&db)
+        let (here, next) = (&on[k], &on[k + 1]);
+        let (Some(first), Some(last)) = (here.first(), here.last()) else {
+            continue;
+        };
+        let (a, b) = (xy(first), xy(last));
+        let len = (b[0] - a[0]).hypot(b[1] - a[1]).max(1e-9);
+        let dir = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
+        let along = |p: &Photo| p.position[0] * dir[0] + p.position[1] * dir[1];
+        let mut sorted: Vec<(f64, &Photo)> = next.iter().map(|q| (along(q), *q)).collect();
+        sorted.sort_by(|x, y| x.0.total_cmp(&y.0));
+        for p in here {
+            let at = sorted.partition_point(|(s, _)| *s < along(p));
+            let lo = at.saturating_sub(3);
+            let hi = (at + 3).min(sorted.len());
+            let nearest = sorted[lo..hi].iter().map(|(_, q)| *q).min_by(|x, y| {
+                let dx = (x.position[0] - p.position[0]).hypot(x.position[1] - p.position[1]);
+                let dy = (y.position[0] - p.position[0]).hypot(y.position[1] - p.position[1]);
+                dx.total_cmp(&dy)
             });
             let Some(q) = nearest else { continue };
+            let h = p.heading_deg.to_radians();
+            let (u, n) = ([h.cos(), h.sin()], [-h.sin(), h.cos()]);
             let d = [q.position[0] - p.position[0], q.position[1] - p.position[1]];
             let (sp, sq) = (size(p, survey), size(q, survey));
-            let along = (d[0] * u[0] + d[1] * u[1]).abs();
-            if along < (sp.1 + sq.1) / 2.0 {
-                let across = (d[0] * n[0] + d[1] * n[1]).abs();
-                out.push(overlap(sp.0, sq.0, across));
+            if (d[0] * u[0] + d[1] * u[1]).abs() < (sp.1 + sq.1) / 2.0 {
+                out.push(overlap(sp.0, sq.0, (d[0] * n[0] + d[1] * n[1]).abs()));
             }
         }
     }

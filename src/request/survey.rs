@@ -11,6 +11,10 @@ use super::FieldError;
 pub const DEFAULT_OVERLAP: f64 = 0.7;
 /// Overlaps are fractions in [0, MAX_OVERLAP).
 pub const MAX_OVERLAP: f64 = 0.95;
+/// The photos are at least a band spacing over this apart …
+pub const MIN_TRIGGER_FRACTION: f64 = 100.0;
+/// … and at least this many metres.
+pub const MIN_TRIGGER_M: f64 = 0.1;
 /// The fastest ground speed taken (m/s): well past any survey aircraft.
 pub const MAX_SPEED_MPS: f64 = 100.0;
 
@@ -106,6 +110,19 @@ pub(super) fn parse_survey(
         return none;
     }
     let mut survey = Survey::new(camera, h, side, front);
+    // Photos are counted and measured one by one: a trigger distance far below the
+    // band spacing (no real camera gives one under a 25th) would make millions.
+    let least = (survey.band_spacing_m / MIN_TRIGGER_FRACTION).max(MIN_TRIGGER_M);
+    if survey.trigger_distance_m < least {
+        errors.push(FieldError::new(
+            "/params/front_overlap",
+            format!(
+                "the photos would be {:.3} m apart, under {least:.3} m (a {MIN_TRIGGER_FRACTION}th of the band spacing, and at least {MIN_TRIGGER_M} m): lower front_overlap or check the camera's image height",
+                survey.trigger_distance_m
+            ),
+        ));
+        return none;
+    }
     survey.trigger_in_turns = spec.trigger_in_turns.unwrap_or(false);
     survey.hover_and_capture = spec.hover_and_capture.unwrap_or(false);
     SurveyParse {
@@ -355,6 +372,22 @@ mod tests {
                 "/params/max_mission_items"
             ]
         );
+    }
+
+    #[test]
+    fn photos_far_closer_than_the_band_spacing_are_refused() {
+        // A 6000 × 1 px image: photos 3 mm apart at 70 % front overlap.
+        let v = with_camera(
+            json!({"sensor_width_mm": 23.5, "sensor_height_mm": 15.6, "image_width_px": 6000,
+                   "image_height_px": 1, "focal_length_mm": 16}),
+            |_| {},
+        );
+        let e = errors_of(v);
+        assert!(
+            e.len() == 1 && e[0].pointer == "/params/front_overlap",
+            "{e:?}"
+        );
+        assert!(e[0].message.contains("apart"), "{}", e[0].message);
     }
 
     #[test]

@@ -213,6 +213,7 @@
   const inputs = () => Array.from(document.querySelectorAll('#params input[data-key]'));
 
   function fillForm(params) {
+    $('f-camera').value = typeof params.camera === 'string' ? params.camera : '';
     for (const input of inputs()) {
       const v = input.dataset.key.split('.').reduce((o, k) => (o == null ? undefined : o[k]), params);
       input.value = v == null ? '' : String(v);
@@ -241,6 +242,15 @@
       }
     }
     if (req.params.de && Object.keys(req.params.de).length === 0) delete req.params.de;
+    // A camera gives the band spacing, and the GSD the flight level.
+    const camera = $('f-camera').value;
+    if (camera) {
+      req.params.camera = camera;
+      delete req.params.band_spacing_m;
+      if (req.params.gsd_cm != null) delete req.params.flight_level_m;
+    } else if (typeof req.params.camera === 'string') {
+      delete req.params.camera;
+    }
     if (bad.length) throw new Problem({ title: 'Check the settings', errors: bad });
     return req;
   }
@@ -378,6 +388,7 @@
   const fmt = (v, digits) => (typeof v === 'number' && Number.isFinite(v) ? v.toFixed(digits) : '–');
 
   function clearResult() {
+    $('survey-box').hidden = true;
     stopPolling();
     state.result = null;
     state.ground = null;
@@ -439,9 +450,54 @@
         td.textContent = fmt(v, 2);
       }
     }
+    showSurvey(r.survey);
     $('de-note').textContent = `${r.de.evaluations} evaluations: population ${r.de.population} × ${r.de.generations} generations, seed ${r.de.seed}.`;
     setDownloads(r);
     draw();
+  }
+
+  /** The survey's camera, GSD, overlaps and photos in the side panel. */
+  function showSurvey(s) {
+    $('survey-box').hidden = !s;
+    const warn = $('survey-warnings');
+    warn.hidden = true;
+    if (!s) return;
+    const c = s.settings;
+    const spread = (v, scale, digits, unit) =>
+      `${fmt(v.min * scale, digits)} / ${fmt(v.mean * scale, digits)} / ${fmt(v.max * scale, digits)}${unit}`;
+    $('survey').replaceChildren(...pairs([
+      ['Camera', c.camera.name],
+      ['Height above ground', `${fmt(c.height_m, 1)} m`],
+      ['GSD asked', `${fmt(c.gsd_cm, 2)} cm/px`],
+      ['GSD min / mean / max', spread(s.gsd_cm, 1, 2, ' cm/px')],
+      ['Band spacing', `${fmt(c.band_spacing_m, 1)} m`],
+      ['Photo distance', `${fmt(c.trigger_distance_m, 1)} m`],
+      ['Photos', String(s.photo_count)],
+      ['Front overlap', spread(s.front_overlap, 100, 1, ' %')],
+      ['Side overlap', spread(s.side_overlap, 100, 1, ' %')],
+      ['Footprint coverage', `${fmt(s.footprint_covered_fraction * 100, 1)} %`],
+    ]));
+    if (s.warnings.length) {
+      warn.textContent = s.warnings.join(' ');
+      warn.hidden = false;
+    }
+  }
+
+  async function loadCameras() {
+    try {
+      const cameras = await api('GET', '/v1/cameras');
+      const select = $('f-camera');
+      const chosen = select.value;
+      for (const c of cameras) {
+        const o = document.createElement('option');
+        o.value = c.name;
+        o.textContent = `${c.name} (${c.sensor_width_mm}×${c.sensor_height_mm} mm, ${c.image_width_px}×${c.image_height_px}, ${c.focal_length_mm} mm)`;
+        select.append(o);
+      }
+      select.value = chosen;
+    } catch (_) {
+      // Without the list the picker offers no camera; planning works as before.
+    }
   }
 
   const FILES = { geojson: 'GeoJSON', qgc: 'QGroundControl .plan', wpl: 'Mission Planner WPL', kml: 'KML' };
@@ -751,6 +807,18 @@
       ctx.moveTo(ax, ay);
       ctx.lineTo(bx, by);
       ctx.stroke();
+    }
+    if (r.survey) {
+      ctx.fillStyle = '#ffffff';
+      ctx.strokeStyle = '#1565c0';
+      ctx.lineWidth = 1.2;
+      for (const p of r.survey.photos) {
+        const [x, y] = toScreen(p.position);
+        ctx.beginPath();
+        ctx.arc(x, y, 2.6, 0, 2 * Math.PI);
+        ctx.fill();
+        ctx.stroke();
+      }
     }
     $('err-lo').textContent = `−${range} m`;
     $('err-hi').textContent = `+${range} m`;
@@ -1196,6 +1264,7 @@
       input.addEventListener('input', () => { input.removeAttribute('aria-invalid'); invalidate(); });
     }
     $('params').addEventListener('submit', (e) => { e.preventDefault(); plan(); });
+    $('f-camera').addEventListener('change', invalidate);
     for (const a of document.querySelectorAll('.downloads a')) a.addEventListener('click', download);
 
     const wrap = $('map-wrap');
@@ -1217,6 +1286,7 @@
       pending = setTimeout(layout, 120);
     });
     drawProfile();
+    loadCameras();
     loadExample();
   }
 
