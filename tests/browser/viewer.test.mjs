@@ -242,6 +242,25 @@ async function main() {
     const same = drawnResult.area.length === 4 && drawnResult.area.every((p, i) => Math.abs(p[0] - drawn[i][0]) < 0.06 && Math.abs(p[1] - drawn[i][1]) < 0.06);
     check(same, 'the planned area is the drawn one', JSON.stringify(drawnResult.area));
     check(problems.length === 0, 'drawing and planning leave the console clean', problems.join('; '));
+
+    // A survey: a camera picked from the list, a GSD; the photos on the map and the
+    // survey's figures in the side panel.
+    const cameras = await page.$$eval('#f-camera option', (os) => os.map((o) => o.value));
+    check(cameras.includes('Sony a6000 16mm') && cameras.length >= 9, 'the camera picker lists the built-in cameras', `${cameras.length - 1} cameras`);
+    await page.selectOption('#f-camera', 'Sony a6000 16mm');
+    await page.fill('#f-gsd', '2');
+    await page.fill('#f-side', '0.6');
+    await page.click('#plan');
+    await page.waitForFunction(() => ['done', 'error'].includes(document.body.dataset.state), null, { timeout: 45_000 });
+    check(await page.evaluate(() => document.body.dataset.state) === 'done', 'the survey is planned', await page.textContent('#status'));
+    const surveyJob = await page.evaluate(() => document.body.dataset.jobId);
+    const surveyResult = await (await fetch(`${base}/v1/jobs/${surveyJob}/result`)).json();
+    const panel = await page.textContent('#survey');
+    check(!(await page.isHidden('#survey-box')) && panel.includes(String(surveyResult.survey.photo_count)) && panel.includes('2.00 cm/px'),
+      'the side panel shows the photos and the GSD', panel.slice(0, 120));
+    const photoDots = await countPixels(page, 'map-path', [21, 101, 192], 60);
+    check(photoDots.near > 50, 'the photos are drawn on the map', `${photoDots.near} pixels`);
+    check(problems.length === 0, 'the survey leaves the console clean', problems.join('; '));
   } finally {
     if (context) await context.close().catch(() => {});
     rmSync(profile, { recursive: true, force: true });

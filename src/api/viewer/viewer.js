@@ -77,6 +77,12 @@
     ['/params/de/cr', 'DE crossover CR', 'f-cr'],
     ['/params/de/seed', 'DE seed', 'f-seed'],
     ['/params/de', 'DE settings', 'f-pop'],
+    ['/params/camera', 'Camera', 'f-camera'],
+    ['/params/gsd_cm', 'GSD', 'f-gsd'],
+    ['/params/side_overlap', 'Side overlap', 'f-side'],
+    ['/params/front_overlap', 'Front overlap', 'f-front'],
+    ['/params/speed_mps', 'Speed', 'f-speed'],
+    ['/params/max_mission_items', 'Mission items', null],
     ['/params/angle_range_deg', 'Angle range', null],
     ['/params/waypoint_tolerance_m', 'Waypoint tolerance', null],
     ['/params', 'Settings', null],
@@ -485,7 +491,7 @@
 
   async function loadCameras() {
     try {
-      const cameras = await api('GET', '/v1/cameras');
+      const { data: cameras } = await api('GET', '/v1/cameras');
       const select = $('f-camera');
       const chosen = select.value;
       for (const c of cameras) {
