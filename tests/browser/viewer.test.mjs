@@ -273,6 +273,27 @@ async function main() {
     check(problems.length === 0, 'a home mission leaves the console clean', problems.join('; '));
     for (const id of ['#f-home-x', '#f-home-y', '#f-transit']) await page.fill(id, '');
 
+    // A survey: a camera picked from the list, a GSD; the photos on the map and the
+    // survey's figures in the side panel.
+    const cameras = await page.$$eval('#f-camera option', (os) => os.map((o) => o.value));
+    check(cameras.includes('Sony a6000 16mm') && cameras.length >= 9, 'the camera picker lists the built-in cameras', `${cameras.length - 1} cameras`);
+    await page.selectOption('#f-camera', 'Sony a6000 16mm');
+    await page.fill('#f-gsd', '2');
+    await page.fill('#f-side', '0.6');
+    await page.click('#plan');
+    await page.waitForFunction(() => ['done', 'error'].includes(document.body.dataset.state), null, { timeout: 45_000 });
+    check(await page.evaluate(() => document.body.dataset.state) === 'done', 'the survey is planned', await page.textContent('#status'));
+    const surveyJob = await page.evaluate(() => document.body.dataset.jobId);
+    const surveyResult = await (await fetch(`${base}/v1/jobs/${surveyJob}/result`)).json();
+    const panel = await page.textContent('#survey');
+    check(!(await page.isHidden('#survey-box')) && panel.includes(String(surveyResult.survey.photo_count)) && panel.includes('2.00 cm/px'),
+      'the side panel shows the photos and the GSD', panel.slice(0, 120));
+    const photoDots = await countPixels(page, 'map-path', [21, 101, 192], 60);
+    check(photoDots.near > 50, 'the photos are drawn on the map', `${photoDots.near} pixels`);
+    check(problems.length === 0, 'the survey leaves the console clean', problems.join('; '));
+    await page.selectOption('#f-camera', '');
+    for (const id of ['#f-gsd', '#f-side']) await page.fill(id, '');
+
     // Open a GeoTIFF (written by GDAL: scripts/dem/terrain.py's terrain, EPSG:4326,
     // tiled Deflate) as a drop would: its terrain is drawn, an area drawn on it plans.
     await page.setInputFiles('#dem-file', join(root, 'tests', 'browser', 'terrain-4326.tif'));
@@ -280,13 +301,16 @@ async function main() {
       || (document.body.dataset.state === 'ready' && /terrain-4326/.test(document.getElementById('scenario-note').textContent)));
     const note = `${await page.textContent('#scenario-note')} ${await page.textContent('#status')}`;
     check(/a \d+ × \d+ grid of 10 m cells/.test(note), 'a GeoTIFF opened in the page becomes the map', note);
+    // The survey's panel made the page taller: the map is measured again.
+    await page.evaluate(() => window.scrollTo(0, 0));
+    const demMap = await page.locator('#map-wrap').boundingBox();
     for (const [fx, fy] of [[0.35, 0.35], [0.65, 0.35], [0.65, 0.65], [0.35, 0.65]]) {
-      await page.mouse.click(map.x + map.width * fx, map.y + map.height * fy);
+      await page.mouse.click(demMap.x + demMap.width * fx, demMap.y + demMap.height * fy);
     }
     await page.keyboard.press('Enter');
     await page.click('#plan');
     await page.waitForFunction(() => ['done', 'error'].includes(document.body.dataset.state), null, { timeout: 45_000 });
-    check(await page.evaluate(() => document.body.dataset.state) === 'done', 'an area drawn on the GeoTIFF is planned', await page.textContent('#status'));
+    check(await page.evaluate(() => document.body.dataset.state) === 'done', 'an area drawn on the GeoTIFF is planned', `${await page.textContent('#status')} ${await page.textContent('#error')}`);
     const demJob = await page.evaluate(() => document.body.dataset.jobId);
     const demResult = await (await fetch(`${base}/v1/jobs/${demJob}/result`)).json();
     check(demResult.grid.dem && demResult.grid.dem.crs === 'EPSG:4326', 'the plan ran on the GeoTIFF', JSON.stringify(demResult.grid.dem));
