@@ -86,6 +86,28 @@ pub fn length3(path: &[[f64; 3]]) -> f64 {
     path.windows(2).map(|w| dist3(w[0], w[1])).sum()
 }
 
+/// Whether `p` is inside the ring `ring` (even-odd rule; the ring open or closed).
+///
+/// ```
+/// let square = [[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]];
+/// assert!(fm2cover::geometry::inside_ring(&square, [1.0, 1.0]));
+/// assert!(!fm2cover::geometry::inside_ring(&square, [3.0, 1.0]));
+/// ```
+pub fn inside_ring(ring: &[[f64; 2]], p: [f64; 2]) -> bool {
+    let mut inside = false;
+    let n = ring.len();
+    for k in 0..n {
+        let (a, b) = (ring[k], ring[(k + 1) % n]);
+        if (a[1] > p[1]) != (b[1] > p[1]) {
+            let x = a[0] + (p[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0]);
+            if p[0] < x {
+                inside = !inside;
+            }
+        }
+    }
+    inside
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -10,7 +10,7 @@
 
 use std::fmt::Write;
 
-use super::mission::{geo_mission, GeoPoint, MissionOptions, MAV_CMD_NAV_WAYPOINT};
+use super::mission::{geo_mission, GeoPoint, MissionItem, MissionOptions, MAV_CMD_NAV_WAYPOINT};
 use super::qgc::MAV_FRAME_MISSION;
 use super::triggers::{self, Step};
 use super::waypoints::Waypoints;
@@ -68,21 +68,16 @@ pub fn wpl(
         index += 1;
         Ok(index)
     };
-    let transit_params = |command| match command {
-        MAV_CMD_NAV_WAYPOINT => params,
-        _ => [0.0; 4],
+    // Take-off and landing carry no parameters here; transit waypoints a survey's.
+    let transit = |out: &mut String, k: usize, i: &MissionItem| {
+        let p = match i.command {
+            MAV_CMD_NAV_WAYPOINT => params,
+            _ => [0.0; 4],
+        };
+        line(out, k, false, frame, i.command, p, &i.at);
     };
     for i in &mission.before {
-        let k = next()?;
-        line(
-            &mut out,
-            k,
-            false,
-            frame,
-            i.command,
-            transit_params(i.command),
-            &i.at,
-        );
+        transit(&mut out, next()?, i);
     }
     for step in &steps {
         let k = next()?;
@@ -104,16 +99,7 @@ pub fn wpl(
         }
     }
     for i in &mission.after {
-        let k = next()?;
-        line(
-            &mut out,
-            k,
-            false,
-            frame,
-            i.command,
-            transit_params(i.command),
-            &i.at,
-        );
+        transit(&mut out, next()?, i);
     }
     Ok(out)
 }

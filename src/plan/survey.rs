@@ -226,7 +226,7 @@ fn footprint_coverage(
                 lo[0] + (i as f64 + 0.5) * step,
                 lo[1] + (j as f64 + 0.5) * step,
             ];
-            if inside_polygon(area, p) {
+            if crate::geometry::inside_ring(area, p) {
                 inside += 1;
                 covered += usize::from(seen[j * nx + i]);
             }
@@ -245,22 +245,6 @@ fn inside_convex(q: &[[f64; 2]; 4], p: [f64; 2]) -> bool {
         let (a, b) = (q[k], q[(k + 1) % 4]);
         (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) >= 0.0
     })
-}
-
-/// `p` inside `ring` (even-odd rule).
-fn inside_polygon(ring: &[[f64; 2]], p: [f64; 2]) -> bool {
-    let mut inside = false;
-    let n = ring.len();
-    for k in 0..n {
-        let (a, b) = (ring[k], ring[(k + 1) % n]);
-        if (a[1] > p[1]) != (b[1] > p[1]) {
-            let x = a[0] + (p[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0]);
-            if p[0] < x {
-                inside = !inside;
-            }
-        }
-    }
-    inside
 }
 
 #[cfg(test)]

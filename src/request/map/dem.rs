@@ -363,7 +363,7 @@ fn nodata_under(
         ]
     };
     let under: Vec<usize> = (0..z.len())
-        .filter(|&n| z[n].is_nan() && inside(ring, centre(n)))
+        .filter(|&n| z[n].is_nan() && crate::geometry::inside_ring(ring, centre(n)))
         .collect();
     let first = *under.first()?;
     let [x, y] = centre(first);
@@ -372,20 +372,4 @@ fn nodata_under(
         "{} cells of {cell} m inside the area lie over the DEM's NoData (the first at x = {x:.0} m, y = {y:.0} m; lon {lon:.6}, lat {lat:.6}): fill the voids (e.g. gdal_fillnodata) or move the area",
         under.len()
     ))
-}
-
-/// Whether `p` is inside the ring (even-odd rule).
-fn inside(ring: &[[f64; 2]], p: [f64; 2]) -> bool {
-    let mut odd = false;
-    let n = ring.len();
-    for k in 0..n {
-        let (a, b) = (ring[k], ring[(k + 1) % n]);
-        if (a[1] > p[1]) != (b[1] > p[1]) {
-            let x = a[0] + (p[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0]);
-            if p[0] < x {
-                odd = !odd;
-            }
-        }
-    }
-    odd
 }
