@@ -9,18 +9,10 @@
 use fm2cover::control::Control;
 use fm2cover::plan::survey::{survey_report, SurveyReport};
 use fm2cover::plan::{plan, validate};
-use fm2cover::request::{CameraSpec, Limits};
+use fm2cover::request::Limits;
 
 fn main() {
-    let mut req = fm2cover::examples::paper();
-    let p = &mut req.params;
-    p.band_spacing_m = None;
-    p.flight_level_m = None;
-    p.camera = Some(CameraSpec::Name("Sony a6000 16mm".into()));
-    p.gsd_cm = Some(2.0);
-    p.side_overlap = Some(0.6);
-    p.front_overlap = Some(0.7);
-    p.speed_mps = Some(12.0);
+    let req = fm2cover::examples::paper_survey();
     let (limits, control) = (Limits::default(), Control::new());
     let (mission, _) = validate(&req, &limits, &control).expect("valid");
     let r = plan(&mission, &limits, &control).expect("plans");

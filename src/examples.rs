@@ -60,3 +60,19 @@ pub fn paper() -> PlanRequest {
         },
     }
 }
+
+/// README's survey: [`paper`] with a Sony a6000 16 mm at 2 cm/px, 60 % side and 70 %
+/// front overlap, 12 m/s; the spacing and height come from the camera. Not among
+/// [`NAMES`]: the tests, `examples/survey_flat.rs` and the README share it.
+pub fn paper_survey() -> PlanRequest {
+    let mut req = paper();
+    let p = &mut req.params;
+    p.band_spacing_m = None;
+    p.flight_level_m = None;
+    p.camera = Some(crate::request::CameraSpec::Name("Sony a6000 16mm".into()));
+    p.gsd_cm = Some(2.0);
+    p.side_overlap = Some(0.6);
+    p.front_overlap = Some(0.7);
+    p.speed_mps = Some(12.0);
+    req
+}

@@ -135,16 +135,10 @@ mod tests {
     fn ceilings_keep_the_flight_layer_times_and_the_path_on_fewer_cells() {
         use crate::fmm::{self, DescentSettings};
         use crate::terrain::{synthetic_elevation, SyntheticTerrain};
-        let area = [
-            [250.0, 180.0],
-            [610.0, 140.0],
-            [880.0, 250.0],
-            [930.0, 520.0],
-            [800.0, 700.0],
-            [520.0, 730.0],
-            [380.0, 520.0],
-            [220.0, 420.0],
-        ];
+        let area = crate::examples::paper()
+            .area
+            .polygon
+            .expect("the example's area");
         for (seed, alpha) in [(7, 349.5), (42, 270.0), (21, 30.0)] {
             let t = SyntheticTerrain {
                 seed,

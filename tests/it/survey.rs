@@ -8,23 +8,13 @@ use fm2cover::export::mission::MissionOptions;
 use fm2cover::export::qgc::qgc_plan;
 use fm2cover::export::wpl::wpl;
 use fm2cover::plan::{plan_request, PlanError, PlanResult};
-use fm2cover::request::{CameraSpec, Limits, PlanRequest};
+use fm2cover::request::{Limits, PlanRequest};
 
 use crate::api::spawn_app;
 
-/// The README's survey: the example's terrain and area, a Sony a6000 16 mm at
-/// 2 cm/px, 60 % side and 70 % front overlap, 12 m/s.
+/// The README's survey ([`fm2cover::examples::paper_survey`]).
 pub(crate) fn survey_request() -> PlanRequest {
-    let mut req = fm2cover::examples::paper();
-    let p = &mut req.params;
-    p.band_spacing_m = None;
-    p.flight_level_m = None;
-    p.camera = Some(CameraSpec::Name("Sony a6000 16mm".into()));
-    p.gsd_cm = Some(2.0);
-    p.side_overlap = Some(0.6);
-    p.front_overlap = Some(0.7);
-    p.speed_mps = Some(12.0);
-    req
+    fm2cover::examples::paper_survey()
 }
 
 fn planned() -> &'static PlanResult {
@@ -105,13 +95,7 @@ fn without_a_camera_the_result_has_no_survey_and_the_missions_no_camera_commands
     assert!(r.survey.is_none());
     let v = serde_json::to_value(&r).unwrap();
     assert!(v.get("survey").is_none());
-    let text = wpl(
-        &r,
-        &r.waypoints,
-        &MissionOptions::default(),
-        &Control::new(),
-    )
-    .unwrap();
+    let text = default_wpl(&r);
     assert!(text
         .lines()
         .skip(1)
@@ -119,6 +103,11 @@ fn without_a_camera_the_result_has_no_survey_and_the_missions_no_camera_commands
 }
 
 /// Commands of WPL lines after home: (command, param 1).
+/// `r`'s WPL with the default mission options.
+fn default_wpl(r: &PlanResult) -> String {
+    wpl(r, &r.waypoints, &MissionOptions::default(), &Control::new()).unwrap()
+}
+
 fn wpl_commands(text: &str) -> Vec<(u16, f64)> {
     text.lines()
         .skip(2)
@@ -135,7 +124,7 @@ fn the_missions_start_triggering_at_each_band_entry_and_stop_at_each_exit() {
     let s = r.survey.as_ref().unwrap();
     // WPL writes 6 decimals.
     let t = (s.settings.trigger_distance_m * 1e6).round() / 1e6;
-    let text = wpl(r, &r.waypoints, &MissionOptions::default(), &Control::new()).unwrap();
+    let text = default_wpl(r);
     let cmds = wpl_commands(&text);
     let triggers: Vec<f64> = cmds.iter().filter(|c| c.0 == 206).map(|c| c.1).collect();
     let expected: Vec<f64> = s.bands.iter().flat_map(|_| [t, 0.0]).collect();
@@ -166,13 +155,7 @@ fn triggering_kept_on_through_turns_stops_only_at_the_last_exit() {
     req.params.trigger_in_turns = Some(true);
     let r = plan_request(&req, &Limits::default(), &Control::new()).unwrap();
     let s = r.survey.as_ref().unwrap();
-    let text = wpl(
-        &r,
-        &r.waypoints,
-        &MissionOptions::default(),
-        &Control::new(),
-    )
-    .unwrap();
+    let text = default_wpl(&r);
     let triggers: Vec<f64> = wpl_commands(&text)
         .iter()
         .filter(|c| c.0 == 206)
@@ -195,13 +178,7 @@ fn hover_and_capture_holds_at_every_photo_and_captures_one_image() {
     req.params.hover_and_capture = Some(true);
     let r = plan_request(&req, &Limits::default(), &Control::new()).unwrap();
     let s = r.survey.as_ref().unwrap();
-    let text = wpl(
-        &r,
-        &r.waypoints,
-        &MissionOptions::default(),
-        &Control::new(),
-    )
-    .unwrap();
+    let text = default_wpl(&r);
     let lines: Vec<Vec<&str>> = text
         .lines()
         .skip(2)
@@ -294,13 +271,7 @@ fn a_survey_from_a_home_triggers_only_between_the_take_off_and_the_landing() {
     let r = plan_request(&req, &Limits::default(), &Control::new()).expect("plans");
     let t = r.transit.as_ref().expect("a transit report");
     let s = r.survey.as_ref().unwrap();
-    let text = wpl(
-        &r,
-        &r.waypoints,
-        &MissionOptions::default(),
-        &Control::new(),
-    )
-    .unwrap();
+    let text = default_wpl(&r);
     let cmds: Vec<u16> = wpl_commands(&text).iter().map(|c| c.0).collect();
     let plan =
         serde_json::to_value(qgc_plan(&r, &r.waypoints, &MissionOptions::default()).unwrap())

@@ -15,14 +15,15 @@ use crate::terrain::hgt::{corner_of_name, parse_hgt};
 use crate::terrain::raster::GeoRaster;
 use crate::terrain::GeoOrigin;
 
-use super::super::limits::{cell_size_ok, height_ok, Limits, CELL_SIZE_RANGE, MAX_HEIGHT_M};
+// Without `params.band_spacing_m` the default cell and margin assume the spacing
+// `Params` defaults to.
+use super::super::limits::{
+    cell_size_ok, height_ok, Limits, CELL_SIZE_RANGE, DEFAULT_BAND_SPACING_M, MAX_HEIGHT_M,
+};
 use super::super::wire::{AreaSpec, HgtSpec, MapSpec};
 use super::super::FieldError;
 use super::{Grid, Ground};
 
-/// The band spacing assumed for the default cell and margin when the request's
-/// `params` give none (the paper's, as `Params` defaults it).
-const DEFAULT_BAND_SPACING_M: f64 = 80.0;
 /// Planning cells per band spacing by default: the paper's 10 m cells for 80 m bands.
 const CELLS_PER_BAND: f64 = 8.0;
 /// Layers kept above the highest ground by default: at least this many cells and
