@@ -48,6 +48,21 @@ pub enum LogFormat {
     Json,
 }
 
+/// Where jobs are kept.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum JobsBackend {
+    /// In this replica's memory: a job is seen and run only by the replica that took it.
+    Memory,
+    /// In Redis (`FM2COVER_REDIS_URL`): every replica sees every job, and any
+    /// replica with a free worker runs it.
+    Redis,
+}
+
+/// Default lease of a running job in a shared store.
+pub const DEFAULT_JOB_LEASE: Duration = Duration::from_secs(30);
+/// Default most starts of one job in a shared store.
+pub const DEFAULT_JOB_MAX_ATTEMPTS: u32 = 3;
+
 /// The service's settings.
 #[derive(Debug, Clone, PartialEq, Args)]
 pub struct Config {
@@ -128,6 +143,26 @@ pub struct Config {
     /// (default: the host name, else a random id); 1–63 of `A-Z a-z 0-9 . _ -`.
     #[arg(long, env = "FM2COVER_REPLICA_ID", value_parser = parse_replica_id)]
     pub replica_id: Option<String>,
+    /// Where jobs are kept: `memory` (this replica only) or `redis` (shared by every
+    /// replica on FM2COVER_REDIS_URL).
+    #[arg(long, env = "FM2COVER_JOBS_BACKEND", value_enum, default_value_t = JobsBackend::Memory)]
+    pub jobs_backend: JobsBackend,
+    /// The Redis of `--jobs-backend redis`: `redis://[user:password@]host:port[/db]`
+    /// (or `redis+unix:///path`).
+    #[arg(long, env = "FM2COVER_REDIS_URL", hide_env_values = true)]
+    pub redis_url: Option<String>,
+    /// Prefix of every Redis key (several services may share one Redis); wrapped in
+    /// braces so that all keys share one cluster slot.
+    #[arg(long, env = "FM2COVER_REDIS_PREFIX", default_value = "fm2", value_parser = parse_replica_id)]
+    pub redis_prefix: String,
+    /// With Redis: how long a running job stays its replica's without a heartbeat
+    /// (sent every 250 ms); past it another replica takes the job over.
+    #[arg(long, env = "FM2COVER_JOB_LEASE", default_value = "30s", value_parser = parse_timeout)]
+    pub job_lease: Duration,
+    /// With Redis: most starts of one job; a job whose replica was lost this many
+    /// times fails (`worker-lost`) rather than take every replica down in turn.
+    #[arg(long, env = "FM2COVER_JOB_MAX_ATTEMPTS", default_value_t = DEFAULT_JOB_MAX_ATTEMPTS, value_parser = clap::value_parser!(u32).range(1..))]
+    pub job_max_attempts: u32,
 }
 
 impl Default for Config {
@@ -156,6 +191,11 @@ impl Default for Config {
             shutdown_grace: Duration::from_secs(30),
             job_time_limit: Duration::from_secs(10 * 60),
             replica_id: None,
+            jobs_backend: JobsBackend::Memory,
+            redis_url: None,
+            redis_prefix: "fm2".into(),
+            job_lease: DEFAULT_JOB_LEASE,
+            job_max_attempts: DEFAULT_JOB_MAX_ATTEMPTS,
         }
     }
 }

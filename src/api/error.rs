@@ -89,6 +89,9 @@ pub enum ApiError {
     MethodNotAllowed,
     /// A bug: logged with its details, answered without them.
     Internal(String),
+    /// A job's runner was lost this many times while it ran (a shared store gave
+    /// up re-running it).
+    WorkerLost(u32),
 }
 
 impl From<Rejected> for ApiError {
@@ -105,6 +108,7 @@ impl From<StoreError> for ApiError {
         match e {
             StoreError::Unavailable(what) => Self::StoreUnavailable(what),
             StoreError::OverBudget(over) => over.into(),
+            StoreError::Rejected(r) => r.into(),
         }
     }
 }
@@ -153,6 +157,8 @@ impl From<Failure> for ApiError {
             Failure::Plan(e) => e.into(),
             Failure::TimeLimit(limit) => Self::TimeLimit(limit),
             Failure::Panicked => Self::Internal("the planner panicked".into()),
+            Failure::Infeasible(error) => Self::Infeasible(error),
+            Failure::WorkerLost { attempts } => Self::WorkerLost(attempts),
         }
     }
 }
@@ -181,7 +187,7 @@ impl ApiError {
             Self::ShuttingDown | Self::StoreUnavailable(_) => StatusCode::SERVICE_UNAVAILABLE,
             Self::Unauthorized { .. } => StatusCode::UNAUTHORIZED,
             Self::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
-            Self::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
+            Self::Internal(_) | Self::WorkerLost(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
 
@@ -335,6 +341,14 @@ impl ApiError {
                 "method-not-allowed",
                 "Method not allowed",
                 "this path does not take that method".into(),
+                vec![],
+            ),
+            Self::WorkerLost(attempts) => (
+                "worker-lost",
+                "The job's worker was lost",
+                format!(
+                    "the replica running this job stopped (crash, kill or lost lease) {attempts} times, the most attempts allowed (--job-max-attempts): it is not run again; a request that makes its replica run out of memory fails so; check its map size"
+                ),
                 vec![],
             ),
             Self::Internal(_) => (

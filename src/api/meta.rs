@@ -68,9 +68,10 @@ pub async fn healthz() -> Json<Health> {
 /// Readiness and load.
 #[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct Readiness {
-    /// `ready`; `shutting_down`; or `workers_stuck` when every worker has been
+    /// `ready`; `shutting_down`; `workers_stuck` when every worker has been
     /// running one plan for longer than the job time limit plus one second (a plan
-    /// that did not stop at its deadline), so that no new plan could start.
+    /// that did not stop at its deadline), so that no new plan could start; or
+    /// `store_unavailable` when a shared job store (Redis) cannot be reached.
     pub status: String,
     /// Planning worker threads.
     pub workers: usize,
@@ -89,7 +90,8 @@ pub struct Readiness {
     responses(
         (status = 200, description = "Ready", body = Readiness),
         (status = 503, description = "Shutting down (`status: shutting_down`), or every worker \
-            stuck in a plan past the job time limit plus one second (`status: workers_stuck`)",
+            stuck in a plan past the job time limit plus one second (`status: workers_stuck`), \
+            or the shared job store unreachable (`status: store_unavailable`)",
             body = Readiness),
     ))]
 pub async fn readyz(State(app): State<AppState>) -> Response {
@@ -100,6 +102,9 @@ pub async fn readyz(State(app): State<AppState>) -> Response {
         "shutting_down"
     } else if stuck >= pool.workers() {
         "workers_stuck"
+    } else if let Err(e) = app.jobs.check_store() {
+        tracing::warn!(error = %e, "not ready: the job store cannot be reached");
+        "store_unavailable"
     } else {
         "ready"
     };

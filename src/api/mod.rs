@@ -22,6 +22,7 @@ pub mod meta;
 pub mod openapi;
 pub mod plans;
 pub mod replan;
+mod store;
 pub mod telemetry;
 pub mod terrain;
 pub mod viewer;
@@ -48,7 +49,7 @@ use utoipa_axum::routes;
 use utoipa_swagger_ui::SwaggerUi;
 
 use crate::config::Config;
-use crate::jobs::{JobSettings, Jobs};
+use crate::jobs::Jobs;
 use crate::request::Limits;
 use error::ApiError;
 use limit::BodyReader;
@@ -284,11 +285,7 @@ impl Service {
     /// Bind the address and build the application; must run inside a tokio runtime.
     pub async fn bind(config: &Config) -> anyhow::Result<Self> {
         config.check_memory().map_err(anyhow::Error::msg)?;
-        let jobs = Jobs::new(
-            JobSettings::from_config(config),
-            jobs::planner(config.limits()),
-        )
-        .context("starting the planning pool")?;
+        let jobs = store::jobs(config, jobs::planner(config.limits()))?;
         telemetry::prometheus();
         let state = AppState::new(config, jobs);
         let router = app(config, state.clone())?;

@@ -101,6 +101,15 @@ pub enum Failure {
     TimeLimit(Duration),
     /// The planner panicked (a bug); the details are in the log.
     Panicked,
+    /// A plan found infeasible, as a shared store keeps it (the field error that
+    /// [`crate::plan::Infeasible::field_error`] gave on the replica that ran it).
+    Infeasible(crate::request::FieldError),
+    /// The job's runner was lost (its replica died or lost the lease) on each of
+    /// this many attempts, the most allowed: it is not run again.
+    WorkerLost {
+        /// Attempts made.
+        attempts: u32,
+    },
 }
 
 /// What a job needs to run: data only, so that any replica can run it.

@@ -7,20 +7,25 @@
 //! - [`store`]: the [`JobStore`] interface; [`memory`]: the in-memory store.
 //! - [`runner`]: [`Jobs`], which takes a job from submit to finish and runs the
 //!   answered-when-done plans; [`pool`]: the bounded queue and its workers.
+//! - [`redis`]: the store in Redis, shared by every replica.
 //! - [`held`]: this replica's cache of plans kept for fast replans.
 //! - [`budget`]: the memory budget's [`Ledger`] and the byte estimates it counts.
 //! - [`clock`]: the time the store reads; [`time`]: RFC 3339 timestamps.
 
 pub mod budget;
 pub mod clock;
+#[cfg(test)]
+mod conformance;
 pub mod held;
 pub mod job;
 pub mod memory;
 pub mod pool;
+pub mod redis;
 pub mod runner;
 pub mod store;
 mod time;
 
+pub use self::redis::{RedisSettings, RedisStore};
 pub use budget::{Ledger, OverBudget, Reservation};
 pub use clock::{Clock, ManualClock, SystemClock};
 pub use held::HeldPlans;

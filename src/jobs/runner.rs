@@ -137,6 +137,8 @@ pub struct Jobs {
     runtime: tokio::runtime::Handle,
     /// Cancel flags of the jobs this replica has queued or runs.
     local: Mutex<HashMap<Uuid, Arc<AtomicBool>>>,
+    /// Leases of the jobs this replica took from a shared queue, for shutdown.
+    claimed: Mutex<HashMap<Uuid, super::store::Lease>>,
     /// Cancel flags of the answered-when-done runs in progress, for shutdown.
     direct: Mutex<HashMap<u64, Arc<AtomicBool>>>,
     next_direct: AtomicU64,
@@ -192,10 +194,14 @@ impl Jobs {
             settings,
             runtime: tokio::runtime::Handle::current(),
             local: Mutex::new(HashMap::new()),
+            claimed: Mutex::new(HashMap::new()),
             direct: Mutex::new(HashMap::new()),
             next_direct: 0.into(),
         });
         spawn_sweeper(Arc::downgrade(&jobs), settings.ttl);
+        if jobs.store.pulls() {
+            pull::spawn_puller(Arc::downgrade(&jobs))?;
+        }
         Ok(jobs)
     }
 
@@ -211,6 +217,9 @@ impl Jobs {
 
     /// Queue a job; a worker runs its input through the planner.
     pub fn submit(self: &Arc<Self>, input: JobInput) -> Result<JobSnapshot, SubmitError> {
+        if self.store.pulls() {
+            return self.submit_shared(input);
+        }
         let snapshot = self.store.create(input)?;
         let id = snapshot.id;
         let cancel = Arc::new(AtomicBool::new(false));
@@ -542,6 +551,9 @@ impl Jobs {
         if self.pool.wait_idle(grace).await {
             return true;
         }
+        if self.store.pulls() {
+            self.hand_back();
+        }
         tracing::warn!("grace period over: cancelling the remaining plans");
         let ids: Vec<Uuid> = lock(&self.local).keys().copied().collect();
         for id in ids {
@@ -587,5 +599,6 @@ fn spawn_sweeper(jobs: Weak<Jobs>, ttl: Duration) {
     });
 }
 
+mod pull;
 #[cfg(test)]
 mod tests;

@@ -8,13 +8,15 @@
 //! one learns at its next progress report, and the input and the result are data.
 //! Methods are synchronous and short (the memory store answers under a lock).
 
+use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
-use std::time::SystemTime;
+use std::time::{Duration, SystemTime};
 
 use uuid::Uuid;
 
 use super::budget::OverBudget;
 use super::job::{JobInput, JobSnapshot, JobStatus, Outcome, Progress};
+use super::pool::Rejected;
 use crate::plan::PlanResult;
 
 /// Why the store could not answer.
@@ -28,6 +30,9 @@ pub enum StoreError {
     /// [`JobStore::make_room`] answer so).
     #[error(transparent)]
     OverBudget(#[from] OverBudget),
+    /// A shared queue refused the job (full), as a local pool would.
+    #[error(transparent)]
+    Rejected(#[from] Rejected),
 }
 
 /// The right to write a run's progress and outcome, given by [`JobStore::start`].
@@ -149,4 +154,38 @@ pub trait JobStore: Send + Sync {
 
     /// Jobs kept, by status (every status, in [`JobStatus::ALL`] order).
     fn counts(&self) -> Result<Vec<(JobStatus, usize)>, StoreError>;
+
+    /// Whether runners take their jobs from the store ([`claim`](Self::claim)),
+    /// as from a queue that several replicas share, rather than by the id that
+    /// [`create`](Self::create) gave to the replica that queued it.
+    fn pulls(&self) -> bool {
+        false
+    }
+
+    /// Take the next job any replica queued for running (waiting at most `wait`
+    /// for one), jobs whose runner was lost past their lease first. `None` if none
+    /// came. Only for a store that [`pulls`](Self::pulls).
+    fn claim(&self, wait: Duration) -> Result<Option<Claim>, StoreError> {
+        let _ = wait;
+        Ok(None)
+    }
+
+    /// Keep the lease of a run alive while it goes, and set `cancel` when a cancel
+    /// is asked for anywhere or the lease is lost; until [`finish`](Self::finish)
+    /// or [`release`](Self::release). A store in this process needs nothing.
+    fn watch(&self, lease: &Lease, cancel: Arc<AtomicBool>) {
+        let _ = (lease, cancel);
+    }
+
+    /// Give an unfinished run's job back to the queue (shutdown), for another
+    /// runner to take at once; `false` if the lease was no longer this run's.
+    fn release(&self, lease: &Lease) -> Result<bool, StoreError> {
+        let _ = lease;
+        Ok(false)
+    }
+
+    /// Whether the store can answer now (readiness).
+    fn check(&self) -> Result<(), StoreError> {
+        Ok(())
+    }
 }
