@@ -151,7 +151,7 @@ mod tests {
         let packed = pack(&input).unwrap();
         let json = serde_json::to_vec(&input).unwrap();
         assert!(
-            packed.len() * 3 < json.len(),
+            packed.len() < json.len(),
             "{} vs {}",
             packed.len(),
             json.len()

@@ -554,3 +554,5 @@ impl JobStore for RedisStore {
 
 #[cfg(test)]
 pub(crate) mod testing;
+#[cfg(test)]
+mod tests;

@@ -28,16 +28,22 @@ impl Drop for Server {
     }
 }
 
-fn free_port() -> u16 {
+/// Start a server, or `None` (skip) when redis-server is missing and `CI` is
+/// not `true`.
+pub fn server() -> Option<Server> {
+    server_on(free_port())
+}
+
+/// A free loopback port (nothing listens on it once this returns).
+pub fn free_port() -> u16 {
     std::net::TcpListener::bind("127.0.0.1:0")
         .and_then(|l| l.local_addr())
         .map(|a| a.port())
         .expect("a free port")
 }
 
-/// Start a server, or `None` (skip) when redis-server is missing and `CI` is
-/// not `true`.
-pub fn server() -> Option<Server> {
+/// [`server`] on `port`.
+pub fn server_on(port: u16) -> Option<Server> {
     let found = Command::new("redis-server")
         .arg("--version")
         .stdout(Stdio::null())
@@ -54,7 +60,6 @@ pub fn server() -> Option<Server> {
     }
     let dir = std::env::temp_dir().join(format!("fm2cover-redis-{}", uuid::Uuid::new_v4()));
     std::fs::create_dir_all(&dir).expect("a temporary directory");
-    let port = free_port();
     let child = Command::new("redis-server")
         .args([
             "--bind",
