@@ -552,14 +552,17 @@ impl Jobs {
             return true;
         }
         if self.store.pulls() {
+            // Queued again for another replica, not cancelled.
+            tracing::warn!("grace period over: handing the running jobs back");
             self.hand_back();
-        }
-        tracing::warn!("grace period over: cancelling the remaining plans");
-        let ids: Vec<Uuid> = lock(&self.local).keys().copied().collect();
-        for id in ids {
-            if let Err(e) = self.cancel(id) {
-                tracing::warn!(job = %id, error = %e, "cancel at shutdown not recorded");
-                self.stop_local(id);
+        } else {
+            tracing::warn!("grace period over: cancelling the remaining plans");
+            let ids: Vec<Uuid> = lock(&self.local).keys().copied().collect();
+            for id in ids {
+                if let Err(e) = self.cancel(id) {
+                    tracing::warn!(job = %id, error = %e, "cancel at shutdown not recorded");
+                    self.stop_local(id);
+                }
             }
         }
         for flag in lock(&self.direct).values() {

@@ -70,20 +70,27 @@ impl Conns {
     }
 
     /// Run `f` on an idle connection (or a new one); a connection that failed is
-    /// dropped. Records the time in `fm2cover_redis_seconds`.
+    /// dropped, and `f` is tried once more on a new one if an idle connection
+    /// failed (it may have been closed by a server restart). Records the time in
+    /// `fm2cover_redis_seconds`.
     pub fn with<T>(
         &self,
         op: &'static str,
-        f: impl FnOnce(&mut Connection) -> RedisResult<T>,
+        mut f: impl FnMut(&mut Connection) -> RedisResult<T>,
     ) -> Result<T, StoreError> {
         blocking(|| {
             let started = Instant::now();
             let idle = lock(&self.idle).pop();
+            let reused = idle.is_some();
             let mut c = match idle {
                 Some(c) => c,
                 None => self.open(Some(TIMEOUT))?,
             };
-            let out = f(&mut c);
+            let mut out = f(&mut c);
+            if reused && matches!(&out, Err(e) if e.code().is_none()) {
+                c = self.open(Some(TIMEOUT))?;
+                out = f(&mut c);
+            }
             metrics::histogram!("fm2cover_redis_seconds", "op" => op)
                 .record(started.elapsed().as_secs_f64());
             match out {
@@ -96,7 +103,8 @@ impl Conns {
                 }
                 Err(e) => {
                     metrics::counter!("fm2cover_redis_errors_total", "op" => op).increment(1);
-                    if !(e.is_io_error() || e.is_timeout() || e.is_connection_dropped()) {
+                    // An error reply leaves the connection usable; anything else not.
+                    if e.code().is_some() {
                         lock(&self.idle).push(c);
                     }
                     Err(self.unavailable(&e))
