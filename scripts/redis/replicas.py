@@ -124,6 +124,11 @@ class Replica:
                 out[status] = out.get(status, 0) + int(float(line.split()[-1]))
         return out
 
+    def metric(self, name):
+        _, _, raw = call("GET", self.base + "/metrics")
+        return sum(float(l.split()[-1]) for l in raw.decode().splitlines()
+                   if l.startswith(name + " ") or l.startswith(name + "{"))
+
     def alive(self):
         return self.proc.poll() is None
 
@@ -240,6 +245,9 @@ def main():
               f"{owner.name} SIGKILLed while running a long job: it succeeded on another replica "
               f"{time.time() - killed_at:.1f} s later (lease {LEASE_S} s)")
         submitted[job_id] = v["status"]
+        taken = sum(r.metric("fm2cover_redis_redeliveries_total") for r in others)
+        claims = sum(r.metric("fm2cover_redis_claims_total") for r in others)
+        check(taken == 1 and claims >= 3, f"/metrics: 1 re-delivery, {claims:.0f} claims on the survivors")
         replicas[replicas.index(owner)] = Replica(binary, owner.name + "b", redis.url, prefix, logdir)
 
         # 4. DELETE on a third replica cancels a running job within 1 s.

@@ -129,7 +129,9 @@ pub async fn readyz(State(app): State<AppState>) -> Response {
 const STUCK_AFTER_DEADLINE: Duration = Duration::from_secs(1);
 
 /// Prometheus text: requests by route and status, plan stage durations, queue
-/// depth, jobs by status.
+/// depth, jobs by status (with Redis: across every replica, `queued` being the
+/// shared queue's length), and with Redis this replica's jobs in flight, claims,
+/// re-deliveries, lease losses and command latency.
 #[utoipa::path(get, path = "/metrics", tag = "operations",
     responses((status = 200, description = "Prometheus text exposition format", body = String, content_type = "text/plain")))]
 pub async fn metrics(State(app): State<AppState>) -> Response {

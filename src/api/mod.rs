@@ -285,8 +285,8 @@ impl Service {
     /// Bind the address and build the application; must run inside a tokio runtime.
     pub async fn bind(config: &Config) -> anyhow::Result<Self> {
         config.check_memory().map_err(anyhow::Error::msg)?;
-        let jobs = store::jobs(config, jobs::planner(config.limits()))?;
         telemetry::prometheus();
+        let jobs = store::jobs(config, jobs::planner(config.limits()))?;
         let state = AppState::new(config, jobs);
         let router = app(config, state.clone())?;
         let listener = tokio::net::TcpListener::bind(config.addr)

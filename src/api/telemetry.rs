@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 use axum::extract::{MatchedPath, Request};
 use axum::middleware::Next;
 use axum::response::Response;
-use metrics_exporter_prometheus::{PrometheusBuilder, PrometheusHandle};
+use metrics_exporter_prometheus::{Matcher, PrometheusBuilder, PrometheusHandle};
 
 use crate::plan::Timings;
 
@@ -18,6 +18,12 @@ const BUCKETS_S: &[f64] = &[
     120.0, 300.0, 600.0,
 ];
 
+/// Buckets of one Redis command's time (`fm2cover_redis_seconds`): loopback
+/// answers in tens of microseconds, a 5 MB result in tens of milliseconds.
+const REDIS_BUCKETS_S: &[f64] = &[
+    0.0001, 0.00025, 0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 1.0,
+];
+
 /// The process-wide Prometheus recorder: installed on first use, once, so that
 /// several services in one process (the tests) share it.
 pub fn prometheus() -> &'static PrometheusHandle {
@@ -25,7 +31,13 @@ pub fn prometheus() -> &'static PrometheusHandle {
     HANDLE.get_or_init(|| {
         let builder = PrometheusBuilder::new()
             .set_buckets(BUCKETS_S)
-            .expect("the bucket list is not empty");
+            .and_then(|b| {
+                b.set_buckets_for_metric(
+                    Matcher::Full("fm2cover_redis_seconds".into()),
+                    REDIS_BUCKETS_S,
+                )
+            })
+            .expect("the bucket lists are not empty");
         let handle = match builder.install_recorder() {
             Ok(h) => h,
             Err(e) => {

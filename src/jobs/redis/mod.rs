@@ -97,6 +97,15 @@ impl RedisStore {
         if let Err(e) = shared.ensure_group() {
             tracing::warn!(error = %e, "redis not reachable yet; the job store answers 503 until it is");
         }
+        // Shown from the first scrape, at 0.
+        for name in [
+            "fm2cover_redis_claims_total",
+            "fm2cover_redis_redeliveries_total",
+            "fm2cover_redis_lease_losses_total",
+        ] {
+            metrics::counter!(name).absolute(0);
+        }
+        metrics::gauge!("fm2cover_redis_jobs_in_flight").set(0.0);
         heartbeat::spawn(Arc::downgrade(&shared));
         Ok(Self { shared })
     }
@@ -334,7 +343,6 @@ impl Shared {
             .arg(result);
         let out: Vec<String> = self.conns.with("finish", |c| inv.invoke(c))?;
         if out.first().map(String::as_str) != Some("1") {
-            metrics::counter!("fm2cover_redis_lease_losses_total").increment(1);
             return Ok(Finished::Lost);
         }
         let evicted = out[1..]
