@@ -141,6 +141,50 @@ check(s.get("read_only") is True and s.get("cap_drop") == ["ALL"], "compose: rea
 check("http://127.0.0.1:8080/healthz" in s["healthcheck"]["test"], "compose's healthcheck is /healthz")
 check(seconds(s["stop_grace_period"]) > seconds(env["FM2COVER_SHUTDOWN_GRACE"]), "stop_grace_period exceeds FM2COVER_SHUTDOWN_GRACE")
 
+# ---- the Redis backend: deploy/kubernetes/redis/ and compose's redis profile ----
+# The Redis variants replace the base ConfigMap, Service, Ingress and HPA; they
+# differ from them only where the backend needs it.
+REDIS_KEYS = {"FM2COVER_JOBS_BACKEND", "FM2COVER_REDIS_URL", "FM2COVER_JOB_LEASE", "FM2COVER_JOB_MAX_ATTEMPTS"}
+rdocs = {}
+for path in sorted((ROOT / "deploy/kubernetes/redis").glob("*.yaml")):
+    for doc in yaml.safe_load_all(path.read_text()):
+        rdocs[(doc["kind"], doc["metadata"]["name"])] = doc
+rcm = rdocs[("ConfigMap", "fm2cover")]["data"]
+check(set(rcm) <= known and set(rcm) - set(settings) == REDIS_KEYS
+      and all(rcm[k] == v for k, v in settings.items()),
+      "the Redis ConfigMap is the base one plus the backend's settings")
+redis_host, redis_port = re.match(r"redis://([^:/]+):(\d+)$", rcm["FM2COVER_REDIS_URL"]).groups()
+rsvc = rdocs[("Service", redis_host)]
+sts = rdocs[("StatefulSet", redis_host)]
+check(rcm["FM2COVER_JOBS_BACKEND"] == "redis" and sts["spec"]["serviceName"] == redis_host
+      and [p["port"] for p in rsvc["spec"]["ports"]] == [int(redis_port)],
+      f"FM2COVER_REDIS_URL names the Redis StatefulSet's Service {redis_host}:{redis_port}")
+args = sts["spec"]["template"]["spec"]["containers"][0]["args"]
+opt = dict(zip(args[::2], args[1::2]))
+check(opt.get("--maxmemory-policy") == "volatile-ttl" and opt.get("--appendonly") == "yes" and "--maxmemory" in opt,
+      "Redis: appendonly, a maxmemory, volatile-ttl")
+fsvc = rdocs[("Service", "fm2cover")]
+check(fsvc["spec"].get("sessionAffinity") == "None" and "sessionAffinityConfig" not in fsvc["spec"]
+      and fsvc["spec"]["ports"] == svc["spec"]["ports"] and fsvc["spec"]["selector"] == svc["spec"]["selector"],
+      "the Redis Service is the base one without session affinity")
+ring = rdocs[("Ingress", "fm2cover")]
+check(not any("affinity" in a or "session-cookie" in a for a in ring["metadata"]["annotations"])
+      and ring["spec"] == ing["spec"], "the Redis Ingress is the base one without the affinity cookie")
+rhpa = rdocs[("HorizontalPodAutoscaler", "fm2cover")]
+check(rhpa["spec"]["behavior"]["scaleDown"]["stabilizationWindowSeconds"] <= 300
+      and {k: v for k, v in rhpa["spec"].items() if k != "behavior"} == {k: v for k, v in hpa["spec"].items() if k != "behavior"},
+      "the Redis HPA scales down without being held back (stabilisation at most the default 300 s)")
+rs = compose["services"]["fm2cover-redis"]
+renv = rs["environment"]
+check(set(renv) <= known and REDIS_KEYS <= set(renv) and "FM2COVER_REPLICA_ID" not in renv
+      and all(renv[k] == env[k] for k in set(env) & set(renv)),
+      "compose's Redis replicas: the same settings plus the backend's, no fixed replica id")
+check(rs["deploy"]["replicas"] >= 3 and renv["FM2COVER_REDIS_URL"].split("//")[1].split(":")[0] in compose["services"],
+      "compose: three replicas on the compose Redis")
+proxy = (ROOT / "deploy/nginx-redis.conf").read_text()
+check("fm2cover-redis:8080" in proxy and not re.search(r"ip_hash|hash |sticky", proxy),
+      "compose's proxy is round robin over the replicas, no affinity")
+
 # The settings shared by both files agree.
 shared = set(settings) & set(env)
 check(all(settings[k] == env[k] for k in shared), f"ConfigMap and compose agree on {len(shared)} settings")
