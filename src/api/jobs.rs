@@ -29,8 +29,9 @@ pub struct JobAccepted {
     /// `queued`.
     #[schema(value_type = JobStatus)]
     pub status: String,
-    /// The replica that holds the job (also in the X-Fm2cover-Replica header):
-    /// jobs live in its memory, so follow-up requests must reach it.
+    /// The replica that took the job (also in the X-Fm2cover-Replica header): with
+    /// the memory backend jobs live in its memory, so follow-up requests must reach
+    /// it; with Redis any replica serves them.
     pub replica: String,
 }
 
@@ -59,7 +60,7 @@ pub struct JobView {
     /// Where the result is, once the job has succeeded.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub result: Option<String>,
-    /// The replica that holds the job.
+    /// The replica that answered (with the memory backend, the one holding the job).
     pub replica: String,
 }
 
@@ -180,7 +181,7 @@ pub fn planner(
         (status = 422, description = "Invalid values (with pointers): wrong type, unknown field, non-finite number, a value out of range, or a map whose plan would hold more than the whole memory budget", body = Problem, content_type = "application/problem+json"),
         (status = 429, description = "Queue full, or the memory budget held by other plans; see Retry-After", body = Problem, content_type = "application/problem+json",
             headers(("Retry-After" = u64, description = "Seconds to wait"))),
-        (status = 503, description = "Shutting down, or too many bodies being read at once; see Retry-After", body = Problem, content_type = "application/problem+json",
+        (status = 503, description = "Shutting down, too many bodies being read at once, or the job store (Redis) unreachable; see Retry-After", body = Problem, content_type = "application/problem+json",
             headers(("Retry-After" = u64, description = "Seconds to wait"))),
     ),
     security((), ("bearer" = []))
@@ -214,6 +215,8 @@ pub async fn submit_job(
         (status = 200, description = "The job", body = JobView),
         (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job (or expired)", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The job store (Redis) cannot be reached now; see Retry-After", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u64, description = "Seconds to wait"))),
     ),
     security((), ("bearer" = []))
 )]
@@ -246,6 +249,8 @@ pub async fn job_status(
         (status = 404, description = "No such job (or expired)", body = Problem, content_type = "application/problem+json"),
         (status = 409, description = "The job has no result (yet)", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "GeoJSON asked for a request without map.origin, or writing the result ran past the per-job time limit", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The job store (Redis) cannot be reached now; see Retry-After", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u64, description = "Seconds to wait"))),
     ),
     security((), ("bearer" = []))
 )]
@@ -278,6 +283,8 @@ pub async fn job_result(
         (status = 202, description = "Running: it stops at its next checkpoint", body = JobView),
         (status = 401, description = "Missing or wrong bearer token", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job (or expired, or removed)", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The job store (Redis) cannot be reached now; see Retry-After", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u64, description = "Seconds to wait"))),
     ),
     security((), ("bearer" = []))
 )]

@@ -65,8 +65,10 @@ struct Shared {
     clock: Arc<dyn Clock>,
     /// The connection of blocking reads, opened when first needed.
     reader: Mutex<Option<Connection>>,
-    /// Where the next `XAUTOCLAIM` goes on in the pending entries.
-    cursor: Mutex<String>,
+    /// Where the next `XAUTOCLAIM` goes on in the pending entries, and when the
+    /// last one found nothing (stale entries are looked for every
+    /// [`AUTOCLAIM_EVERY`] then, not before each claim).
+    cursor: Mutex<(String, Option<std::time::Instant>)>,
     /// The runs of this process, kept alive by the heartbeat.
     watched: Mutex<HashMap<Uuid, heartbeat::Watch>>,
 }
@@ -74,6 +76,10 @@ struct Shared {
 fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|e| e.into_inner())
 }
+
+/// How often a replica looks for jobs whose runner's lease ran out, when the last
+/// look found none.
+const AUTOCLAIM_EVERY: Duration = Duration::from_millis(250);
 
 /// The failure text of a job out of attempts (`%d`: how many).
 const WORKER_LOST: &str = r#"{"kind":"worker_lost","attempts":%d}"#;
@@ -91,7 +97,7 @@ impl RedisStore {
             settings,
             clock,
             reader: Mutex::new(None),
-            cursor: Mutex::new("0-0".into()),
+            cursor: Mutex::new(("0-0".into(), None)),
             watched: Mutex::new(HashMap::new()),
         });
         if let Err(e) = shared.ensure_group() {
@@ -245,7 +251,13 @@ impl Shared {
     /// The next stale entry of the pending list (its runner lost), if any.
     fn autoclaim(&self) -> Result<Option<(String, String)>, StoreError> {
         let q = self.key("q");
-        let start = lock(&self.cursor).clone();
+        let start = {
+            let cursor = lock(&self.cursor);
+            if cursor.1.is_some_and(|t| t.elapsed() < AUTOCLAIM_EVERY) {
+                return Ok(None);
+            }
+            cursor.0.clone()
+        };
         let lease_ms = self.settings.lease.as_millis() as u64;
         type Reply = (String, Vec<(String, Vec<String>)>, Vec<String>);
         let (next, entries, _deleted): Reply = self.conns.with("autoclaim", |c| {
@@ -259,8 +271,10 @@ impl Shared {
                 .arg(1)
                 .query(c)
         })?;
-        *lock(&self.cursor) = next;
-        Ok(entries.into_iter().next().and_then(entry_id))
+        let found = entries.into_iter().next().and_then(entry_id);
+        let idle = found.is_none().then(std::time::Instant::now);
+        *lock(&self.cursor) = (next, idle);
+        Ok(found)
     }
 
     /// A new entry, waiting at most `wait` for one.

@@ -13,7 +13,7 @@ use crate::jobs::store::Claim;
 /// Longest wait for a new job in one claim (a closed pool is noticed after it).
 const CLAIM_WAIT: Duration = Duration::from_millis(500);
 /// How often a replica with no free worker looks again.
-const BUSY_POLL: Duration = Duration::from_millis(20);
+const BUSY_POLL: Duration = Duration::from_millis(5);
 /// How long to wait after the store failed before trying again.
 const RETRY: Duration = Duration::from_millis(500);
 
