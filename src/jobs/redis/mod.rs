@@ -225,26 +225,26 @@ impl Shared {
             tracing::info!(job = %id, attempt, "took over a job whose runner was lost");
         }
         let lease = Lease { id, attempt };
-        let req = self.key(&format!("req:{id}"));
-        let blob: Option<Vec<u8>> = self
-            .conns
-            .with("claim", |c| redis::cmd("GET").arg(&req).query(c))?;
-        let input = blob
-            .ok_or_else(|| "the request is gone".to_string())
-            .and_then(|b| unpack::<JobInput>(&b));
-        let snapshot = self.hash(id).map(|h| codec::snapshot(id, &h))?;
-        match (input, snapshot) {
-            (Ok(input), Some(s)) => Ok(Some(Claim {
+        let blob: Vec<u8> = out
+            .get(1)
+            .and_then(|v| redis::from_redis_value(v.clone()).ok())
+            .unwrap_or_default();
+        let created: u64 = out
+            .get(2)
+            .and_then(|v| redis::from_redis_value::<String>(v.clone()).ok())
+            .and_then(|t| t.parse().ok())
+            .unwrap_or(0);
+        match unpack::<JobInput>(&blob) {
+            Ok(input) => Ok(Some(Claim {
                 lease,
                 input,
-                created_at: s.created_at,
+                created_at: std::time::UNIX_EPOCH + Duration::from_millis(created),
             })),
-            (Err(why), _) => {
+            Err(why) => {
                 tracing::error!(job = %id, error = %why, "a job's request cannot be read: failed");
                 self.finish(&lease, Outcome::Failed(super::job::Failure::Panicked))?;
                 Ok(None)
             }
-            (_, None) => Ok(None),
         }
     }
 

@@ -66,8 +66,8 @@ return 1
 
 /// Take the job of stream entry ARGV 3 for consumer ARGV 4. ARGV: 5 most
 /// attempts, 6 now (ms), 7 time to live (ms), 8 most finished jobs, 9 the failure
-/// text of a job out of attempts (`%d` for the count). Returns `{attempt}` to
-/// run it, `{0}` if it is not to run (gone, finished, cancelled while its runner
+/// text of a job out of attempts (`%d` for the count). Returns `{attempt,
+/// request blob, created (ms)}` to run it, `{0}` if it is not to run (gone, finished, cancelled while its runner
 /// was lost: the entry is dropped), `{-1, evicted…}` if it has run out of
 /// attempts and failed now, `{-2, evicted…}` if its lost run had been cancelled
 /// and it is cancelled now.
@@ -104,7 +104,7 @@ if over or (st == 'running' and h[3] == '1') then
 end
 redis.call('HSET', KEYS[2], 'status', 'running', 'owner', ARGV[4], 'started', ARGV[6],
   'stage', 'validate', 'fraction', 0)
-return {attempt}
+return {attempt, redis.call('GET', KEYS[3]) or '', redis.call('HGET', KEYS[2], 'created')}
 "#,
     )
 });
