@@ -453,6 +453,6 @@ mod tests {
             );
             flags += 1;
         }
-        assert_eq!(flags, 23);
+        assert_eq!(flags, 28);
     }
 }
