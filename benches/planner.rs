@@ -338,6 +338,7 @@ fn replan_mid_mission(cr: &mut Criterion) {
         ],
         top_m: mid[2] + 60.0,
         expires_at: None,
+        velocity_mps: None,
     };
     let rq = ReplanRequest {
         map: req.map.clone(),
@@ -350,6 +351,8 @@ fn replan_mid_mission(cr: &mut Criterion) {
         plan_id: None,
         clearance_m: None,
         max_offset_m: None,
+        old_path: None,
+        cover_missed: None,
     };
     let check = replan(&rq, &limits, &Control::new(), Some(&old)).unwrap();
     assert!(check.changes.added_length_m > 0.0 && check.changes.reused_plan);

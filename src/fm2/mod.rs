@@ -4,6 +4,7 @@
 
 pub mod ceiling;
 pub mod corridor;
+pub mod detour;
 pub mod planner;
 pub mod refine;
 pub mod velocity;

@@ -56,6 +56,23 @@ pub enum Infeasible {
         /// Where (m).
         y: f64,
     },
+    /// Replan: a new obstacle or no-fly zone closes the corridor near (x, y), and no
+    /// detour around it lies within the detour window's limit.
+    #[error("{what} {index} closes the corridor near ({x:.1}, {y:.1}) m, and no way around it lies within {limit_m:.0} m of the blocked stretch (the detour window's limit)")]
+    NoDetour {
+        /// "obstacle" or "no-fly zone".
+        what: &'static str,
+        /// The request's array: "obstacles" or "no_fly".
+        field: &'static str,
+        /// Its index in that array.
+        index: usize,
+        /// How far around the blocked stretch the detour was sought (m).
+        limit_m: f64,
+        /// Where the corridor was cut (m).
+        x: f64,
+        /// Where (m).
+        y: f64,
+    },
     /// Replan: the corridor is cut near (x, y), and by none of the new obstacles.
     #[error("the corridor is cut near ({x:.1}, {y:.1}) m")]
     CorridorCut {
@@ -86,6 +103,7 @@ impl Infeasible {
             Self::ObstacleClosesCorridor { obstacle, .. } => {
                 return format!("/obstacles/{obstacle}")
             }
+            Self::NoDetour { field, index, .. } => return format!("/{field}/{index}"),
             Self::CorridorCut { .. } | Self::FromPosition(_) => "/position",
         };
         pointer.into()

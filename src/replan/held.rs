@@ -10,7 +10,7 @@ use super::{ms, ARC_STEP_M};
 use crate::control::{Cancelled, Control};
 use crate::coverage;
 use crate::plan::PlanResult;
-use crate::request::{FieldError, Mission, PlanRequest};
+use crate::request::{FieldError, Mission, ParamsSpec, PlanRequest};
 
 /// A finished plan kept for replanning: besides its result, what a replan of it
 /// reuses instead of recomputing (the parsed map, the zigzag, where the old path
@@ -188,15 +188,29 @@ pub(super) fn check_held(
     alpha_ok: bool,
     errors: &mut Vec<FieldError>,
 ) {
+    if req.old_path.is_some() && req.plan_id.is_some() {
+        errors.push(FieldError::new(
+            "/old_path",
+            "give plan_id or old_path, not both",
+        ));
+    }
     let Some(result) = held.result() else {
         return;
     };
     if let Held::Plan(h) = held {
         let r = &h.request;
+        // allow_overfly is the replan's own: the plan ignores it.
+        let same_params = ParamsSpec {
+            allow_overfly: None,
+            ..r.params.clone()
+        } == ParamsSpec {
+            allow_overfly: None,
+            ..req.params.clone()
+        };
         for (pointer, same) in [
             ("/map", r.map == req.map),
             ("/area", r.area == req.area),
-            ("/params", r.params == req.params),
+            ("/params", same_params),
         ] {
             if !same {
                 errors.push(FieldError::new(

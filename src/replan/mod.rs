@@ -16,9 +16,12 @@
 //! `splice` joins the old path's ends to the new stretch; `report` builds the answer.
 
 mod along;
+mod around;
+mod detour;
 mod held;
 mod infeasible;
 mod local;
+mod missed;
 mod obstacles;
 mod old_path;
 mod report;
@@ -33,7 +36,10 @@ use crate::plan::{self, PlanError, PlanResult};
 use crate::request::{FieldError, InvalidRequest, Limits};
 use held::Held;
 
+pub use around::DetourWindow;
+pub use detour::{DetourStretch, Way};
 pub use held::{HeldPlan, UnbuiltHeldPlan};
+pub use missed::DetourReport;
 pub use report::{ReplanChanges, ReplanResult};
 pub use request::{NewObstacle, PositionSpec, ReplanRequest};
 
@@ -101,11 +107,20 @@ fn replan_with(
     control.report(Stage::Arrival, 0.0);
     let new = match changed {
         None => splice::unchanged(&input, &old),
-        Some(changed) => {
+        Some(changed) if input.overfly.is_none() => {
+            // Without allow_overfly, the corridor's FM² as before wherever it finds a
+            // way; the detours where it finds none.
             let span = span::find(&input, &old, &changed);
-            let head = local::solve(&input, &span, &changed, &settings, control)?;
-            splice::join(&input, &old, &span, head)
+            match local::solve(&input, &span, &changed, &settings, control) {
+                Ok(head) => splice::join(&input, &old, &span, head),
+                Err(e @ PlanError::Infeasible(_)) => {
+                    let tried = Some((span, Err(e)));
+                    detour::plan(&input, &old, &changed, &settings, control, tried)?
+                }
+                Err(e) => return Err(e),
+            }
         }
+        Some(changed) => detour::plan(&input, &old, &changed, &settings, control, None)?,
     };
     let clock = report::Clock {
         start,

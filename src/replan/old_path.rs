@@ -50,6 +50,11 @@ pub(super) fn find<'h>(
             let params = input.along.project_path(&r.path);
             (Cow::Borrowed(&r.path), Cow::Owned(params))
         }
+        Held::Nothing if input.old_path.is_some() => {
+            let path = input.old_path.clone().unwrap_or_default();
+            let params = input.along.project_path(&path);
+            (Cow::Owned(path), Cow::Owned(params))
+        }
         Held::Nothing => {
             let path = fm2_on_old_map(input, settings, control)?;
             let params = input.along.project_path(&path);
@@ -61,6 +66,67 @@ pub(super) fn find<'h>(
     }
     let from = nearest_index(&full, input.position, &params, input.progress);
     Ok(OldPath { full, params, from })
+}
+
+/// Most points an `old_path` may hold once its steps are split to half a cell.
+pub(super) const MAX_OLD_PATH_POINTS: usize = 2_000_000;
+
+/// The request's `old_path` checked (at least two points, finite, over the map), its
+/// steps split to at most half a cell so that the replan can leave and rejoin it
+/// anywhere: a result's waypoints are as good as its path. `None` after pushing the
+/// error when it is invalid.
+pub(super) fn check(
+    path: &[[f64; 3]],
+    map: &crate::terrain::Map,
+    errors: &mut Vec<crate::request::FieldError>,
+) -> Option<Vec<[f64; 3]>> {
+    use crate::request::FieldError;
+    let [ex, ey] = map.extent();
+    let bad = path.iter().position(|p| {
+        !(p.iter().all(|v| v.is_finite())
+            && (0.0..=ex).contains(&p[0])
+            && (0.0..=ey).contains(&p[1]))
+    });
+    let problem = if path.len() < 2 {
+        Some((
+            "/old_path".to_string(),
+            "needs at least two points".to_string(),
+        ))
+    } else if path.len() > MAX_OLD_PATH_POINTS {
+        Some(("/old_path".into(), "has too many points".into()))
+    } else {
+        bad.map(|n| {
+            (
+                format!("/old_path/{n}"),
+                "must be three finite numbers over the map".to_string(),
+            )
+        })
+    };
+    if let Some((pointer, message)) = problem {
+        errors.push(FieldError::new(pointer, message));
+        return None;
+    }
+    let half = 0.5 * map.cell_size();
+    let mut out = Vec::with_capacity(path.len());
+    for w in path.windows(2) {
+        // Split in the plane (a path's steps climb too), a hair over half a cell kept.
+        let run = (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
+        let pieces = (run / half - 1e-6).ceil().max(1.0);
+        if out.len() as f64 + pieces > MAX_OLD_PATH_POINTS as f64 {
+            errors.push(FieldError::new(
+                "/old_path",
+                format!("is longer than {MAX_OLD_PATH_POINTS} half cells"),
+            ));
+            return None;
+        }
+        let n = pieces as usize;
+        for q in 0..n {
+            let t = q as f64 / n as f64;
+            out.push(std::array::from_fn(|d| w[0][d] + t * (w[1][d] - w[0][d])));
+        }
+    }
+    out.extend(path.last().copied());
+    Some(out)
 }
 
 /// FM² from the UAV to the goal along the rest of the zigzag, on the plan's map.

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::held::Held;
+use super::missed::{self, DetourReport};
 use super::ms;
 use super::old_path::OldPath;
 use super::request::Input;
@@ -35,7 +36,8 @@ pub struct ReplanChanges {
     pub rejoin_progress_m: f64,
     /// New obstacles taken into account (not expired).
     pub obstacles_used: usize,
-    /// Whether the old path came from the held job (`plan_id`) instead of a new FM².
+    /// Whether the old path came from the held job (`plan_id`) or the request's
+    /// `old_path` instead of a new FM².
     pub reused_plan: bool,
     /// Whether the held job's parsed map, zigzag and path footprints were reused too
     /// (a job still held within the memory budget); otherwise the map was parsed
@@ -57,6 +59,10 @@ pub struct ReplanResult {
     pub plan: PlanResult,
     /// What changed.
     pub changes: ReplanChanges,
+    /// The detours, when the replan left the corridor's FM² for one: the way chosen
+    /// for each blocked stretch, the length added and the area left uncovered.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub detour: Option<DetourReport>,
 }
 
 /// When the replan started and what its steps took before the report (ms).
@@ -78,11 +84,12 @@ pub(super) fn build(
     input: &Input<'_>,
     held: Held<'_>,
     old: &OldPath<'_>,
-    new: NewPath,
+    mut new: NewPath,
     clock: Clock,
     control: &Control,
 ) -> Result<ReplanResult, Cancelled> {
     let t = Instant::now();
+    let detour = missed::account(input, old, &mut new, control)?;
     let (map, p) = (&input.mission.map, &input.mission.params);
     let shared = old.full.len().saturating_sub(new.tail_start);
     let path_length_m = length3(&new.points);
@@ -150,6 +157,7 @@ pub(super) fn build(
             survey: None,
         },
         changes,
+        detour,
     })
 }
 
@@ -180,7 +188,7 @@ fn changes(
         progress_m: input.progress,
         rejoin_progress_m: new.rejoin_s,
         obstacles_used: input.obstacles.len(),
-        reused_plan: !matches!(held, Held::Nothing),
+        reused_plan: !matches!(held, Held::Nothing) || input.old_path.is_some(),
         reused_map: matches!(held, Held::Plan(_)),
         local_fm2_cells: new.local.map_or(0, |l| l.cells),
         old_path_ms: clock.old_path,

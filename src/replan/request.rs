@@ -9,7 +9,7 @@ use utoipa::ToSchema;
 
 use super::along::Along;
 use super::held::{check_held, Held};
-use super::obstacles::{add_to_map, check_obstacles, CheckedObstacle, UsedObstacle};
+use super::obstacles::{add_to_map, check_obstacles, CheckedObstacle, Moving, UsedObstacle};
 use super::ARC_STEP_M;
 use crate::coverage::Zigzag;
 use crate::geometry::dist2;
@@ -48,6 +48,11 @@ pub struct NewObstacle {
     /// When it stops mattering (RFC 3339); an obstacle already expired is ignored.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub expires_at: Option<String>,
+    /// Its ground velocity [vx, vy] (m/s, east and north): the replan keeps clear of
+    /// the volume it sweeps while the UAV flies past it at `params.speed_mps`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Vec<f64>>)]
+    pub velocity_mps: Option<[f64; 2]>,
 }
 
 /// A replan request: the plan's own map, area and parameters, its α, the UAV's
@@ -83,6 +88,17 @@ pub struct ReplanRequest {
     /// How far the UAV may be from the zigzag (default the corridor radius).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_offset_m: Option<f64>,
+    /// The path being flown, `[[x, y, z]]` (a result's `path`, or its
+    /// `waypoints.points`), in place of `plan_id`: the replan then runs no FM² of the
+    /// old plan, and needs no job held by this replica.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Vec<Vec<f64>>>)]
+    pub old_path: Option<Vec<[f64; 3]>>,
+    /// Fly the stretch of band that a detour leaves uncovered after the obstacle, as
+    /// an extra leg from the rejoin point and back, where it can be reached (default
+    /// false).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cover_missed: Option<bool>,
 }
 
 /// A replan request checked: the plan being flown, where the UAV is along it, and
@@ -105,6 +121,13 @@ pub(super) struct Input<'h> {
     pub new_map: Map,
     /// The new obstacles that have not expired.
     pub obstacles: Vec<UsedObstacle>,
+    /// `params.allow_overfly` as given: `None` keeps the corridor's FM² wherever it
+    /// finds a way, and detours only where it does not.
+    pub overfly: Option<bool>,
+    /// Whether to fly the stretch a detour misses as an extra leg.
+    pub cover_missed: bool,
+    /// The request's `old_path`, its steps at most half a cell.
+    pub old_path: Option<Vec<[f64; 3]>>,
 }
 
 impl Input<'_> {
@@ -136,7 +159,7 @@ pub(super) fn parse<'h>(
     let fields = Fields::parse(req, mission.as_deref(), limits, &mut errors);
     let input = match (mission, fields) {
         (Some(mission), Some(fields)) if alpha_ok => {
-            locate(mission, req.alpha_deg, fields, held, &mut errors)
+            locate(mission, req, fields, held, &mut errors)
         }
         _ => None,
     };
@@ -179,6 +202,7 @@ struct Fields {
     obstacles: Vec<CheckedObstacle>,
     clearance: f64,
     max_offset: f64,
+    old_path: Option<Vec<[f64; 3]>>,
 }
 
 impl Fields {
@@ -215,12 +239,18 @@ impl Fields {
             radius.map(|r| (r, "the corridor radius")),
             errors,
         );
+        let old_path = match (&req.old_path, mission) {
+            (None, _) => Some(None),
+            (Some(path), Some(m)) => super::old_path::check(path, &m.map, errors).map(Some),
+            (Some(_), None) => None,
+        };
         Some(Self {
             position: position?,
             progress: progress?,
             obstacles,
             clearance: clearance?,
             max_offset: max_offset?,
+            old_path: old_path?,
         })
     }
 }
@@ -284,22 +314,13 @@ fn metres(
 /// and `progress_m` no farther than the zigzag's end. `None` when it is farther.
 fn locate<'h>(
     mission: Cow<'h, Mission>,
-    alpha_deg: f64,
+    req: &ReplanRequest,
     fields: Fields,
     held: Held<'h>,
     errors: &mut Vec<FieldError>,
 ) -> Option<Input<'h>> {
-    let (new_map, obstacles) = add_to_map(&mission.map, fields.obstacles, fields.clearance);
+    let alpha_deg = req.alpha_deg;
     let position = fields.position;
-    if !new_map.is_free_point(position) {
-        errors.push(FieldError::new(
-            "/position",
-            format!(
-                "({:.1}, {:.1}, {:.1}) lies outside the map, in terrain or in an obstacle",
-                position[0], position[1], position[2]
-            ),
-        ));
-    }
     let (zigzag, along) = match held {
         Held::Plan(h) => (Cow::Borrowed(&h.zigzag), Along::new(&h.line)),
         _ => {
@@ -315,19 +336,43 @@ fn locate<'h>(
         }
     };
     let progress = match fields.progress {
-        Some(s) if s > along.total + 1e-6 => {
-            errors.push(FieldError::new(
-                "/progress_m",
-                format!(
-                    "must be between 0 and the zigzag's length ({:.1} m)",
-                    along.total
-                ),
-            ));
-            None
-        }
+        Some(s) if s > along.total + 1e-6 => None,
         Some(s) => Some(s),
         None => Some(along.project([position[0], position[1]]).0),
     };
+    let overfly = req.params.allow_overfly;
+    let moving = Moving {
+        along: &along,
+        progress: progress.unwrap_or(0.0),
+        speed_mps: mission.params.speed_mps,
+        margin_m: mission.params.corridor_radius_m + mission.params.band_spacing_m,
+        step_m: mission.map.cell_size(),
+    };
+    let (new_map, obstacles) = add_to_map(
+        &mission.map,
+        fields.obstacles,
+        fields.clearance,
+        overfly != Some(false),
+        &moving,
+    );
+    if !new_map.is_free_point(position) {
+        errors.push(FieldError::new(
+            "/position",
+            format!(
+                "({:.1}, {:.1}, {:.1}) lies outside the map, in terrain or in an obstacle",
+                position[0], position[1], position[2]
+            ),
+        ));
+    }
+    if progress.is_none() {
+        errors.push(FieldError::new(
+            "/progress_m",
+            format!(
+                "must be between 0 and the zigzag's length ({:.1} m)",
+                along.total
+            ),
+        ));
+    }
     if let Some(progress) = progress {
         let on_line = along.point_at(progress);
         let offset = dist2(on_line, [position[0], position[1]]);
@@ -350,5 +395,8 @@ fn locate<'h>(
         progress: progress?,
         new_map,
         obstacles,
+        overfly,
+        cover_missed: req.cover_missed.unwrap_or(false),
+        old_path: fields.old_path,
     })
 }

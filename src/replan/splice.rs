@@ -1,6 +1,7 @@
 //! The new path: the old path up to where it leaves it, the local FM²'s head, and the
 //! old path again from the rejoin point to the goal.
 
+use super::detour::DetourStretch;
 use super::old_path::OldPath;
 use super::request::Input;
 use super::span::Span;
@@ -20,6 +21,16 @@ pub(super) struct NewPath {
     pub tail_start: usize,
     /// The local FM², when one ran.
     pub local: Option<LocalFm2>,
+    /// The blocked stretches and their ways, when the replan detoured.
+    pub detour: Option<Vec<DetourStretch>>,
+}
+
+/// One stretch of the old path replaced: its span, and the new points from its start
+/// to its rejoin point.
+#[derive(Debug, Clone)]
+pub(super) struct Piece {
+    pub span: Span,
+    pub points: Vec<[f64; 3]>,
 }
 
 /// What the local FM² reports besides its points.
@@ -44,6 +55,7 @@ pub(super) fn unchanged(input: &Input<'_>, old: &OldPath<'_>) -> NewPath {
         rejoin: 0,
         tail_start: old.from + 1,
         local: None,
+        detour: None,
     }
 }
 
@@ -69,5 +81,42 @@ pub(super) fn join(input: &Input<'_>, old: &OldPath<'_>, span: &Span, local: Fm2
             cells: local.window_cells,
             timings: local.timings,
         }),
+        detour: None,
+    }
+}
+
+/// The UAV, then for each piece in order the old path kept up to its start and its
+/// new points, then the old path after the last rejoin point.
+pub(super) fn join_pieces(
+    input: &Input<'_>,
+    old: &OldPath<'_>,
+    pieces: Vec<Piece>,
+    local: LocalFm2,
+    stretches: Vec<DetourStretch>,
+) -> NewPath {
+    let rest = old.rest();
+    let mut points = Vec::with_capacity(rest.len());
+    let mut kept = 1;
+    let mut last = (0, input.progress);
+    for (n, piece) in pieces.into_iter().enumerate() {
+        let leave = piece.span.leave;
+        if n == 0 && leave > 0 {
+            points.push(input.position);
+        }
+        if leave > 0 {
+            points.extend_from_slice(&rest[kept.min(leave)..leave]);
+        }
+        points.extend(piece.points);
+        kept = piece.span.rejoin + 1;
+        last = (piece.span.rejoin, piece.span.rejoin_s);
+    }
+    points.extend(rest.iter().skip(kept).copied());
+    NewPath {
+        points,
+        rejoin_s: last.1,
+        rejoin: last.0,
+        tail_start: old.from + last.0 + 1,
+        local: Some(local),
+        detour: Some(stretches),
     }
 }

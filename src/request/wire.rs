@@ -197,6 +197,12 @@ pub struct ParamsSpec {
     /// `waypoints.tolerance_m` reports the tolerance that made it fit.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_mission_items: Option<u64>,
+    /// `/v1/replan` only: whether a detour may climb over a new obstacle that has a
+    /// top (default true). Climbing over and going around are then both tried and the
+    /// shorter is flown; with false the new obstacles are walls up to the grid's top.
+    /// A plan ignores it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub allow_overfly: Option<bool>,
 }
 
 /// Differential Evolution settings (all optional; defaults are the paper's).

@@ -202,6 +202,33 @@ async function main() {
     await page.mouse.move(0, 0);
     check(marker !== undefined, 'hovering the profile picks a path point', `point ${marker}`);
 
+    // Replanning: draw a 60 m no-fly box across the middle of band 2, replan, see
+    // the detour drawn round it.
+    const wrapBox = await page.locator('#map-wrap').boundingBox();
+    const [ex, ey, pad] = [1180, 870, 10];
+    const s = Math.min((wrapBox.width - 2 * pad) / ex, (wrapBox.height - 2 * pad) / ey);
+    const [ox, oy] = [(wrapBox.width - ex * s) / 2, (wrapBox.height - ey * s) / 2];
+    const screen = (x, y) => [wrapBox.x + ox + x * s, wrapBox.y + oy + (ey - y) * s];
+    const band = result.bands[2];
+    const mid = [(band.start[0] + band.end[0]) / 2, (band.start[1] + band.end[1]) / 2];
+    await page.click('#draw-obstacle');
+    await page.mouse.move(...screen(mid[0] - 30, mid[1] - 30));
+    await page.mouse.down();
+    await page.mouse.move(...screen(mid[0] + 30, mid[1] + 30), { steps: 5 });
+    await page.mouse.up();
+    check(!(await page.isDisabled('#replan')), 'a drawn obstacle can be replanned around');
+    await page.click('#replan');
+    await page.waitForFunction(() => ['done', 'error'].includes(document.body.dataset.state)
+      && !document.getElementById('replan-summary').hidden || document.body.dataset.state === 'error');
+    const ways = await page.evaluate(() => document.getElementById('replan-summary').dataset.ways);
+    check(ways && ways.includes('around'), 'the replan goes around the obstacle', ways);
+    const detour = await countPixels(page, 'map-ui', [255, 159, 28], 40);
+    check(detour.near > 500, 'the replanned path is drawn on the map', `${detour.near} pixels`);
+    const obstacle = await countPixels(page, 'map-ui', [214, 39, 40], 60);
+    check(obstacle.near > 20, 'the new obstacle is drawn on the map', `${obstacle.near} pixels`);
+    await page.screenshot({ path: join(out, 'viewer-replan.png'), fullPage: true });
+    await page.click('#clear-obstacles');
+
     check(problems.length === 0, 'the console and the network show no errors', problems.join('; '));
     check(foreign.length === 0, 'the page loads nothing from elsewhere', foreign.join(', '));
     await page.screenshot({ path: join(out, 'viewer.png'), fullPage: true });

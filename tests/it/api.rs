@@ -1241,10 +1241,10 @@ async fn replan_reuses_a_held_plan_and_names_an_obstacle_that_closes_the_corrido
     // The same replan as GeoJSON.
     let r = app.post_json("/v1/replan?format=geojson", &body).await;
     assert_eq!(r.status(), 200);
-    // A wall across the corridor up to the sky: 422 naming obstacle 1.
+    // A wall across the whole map up to the sky: no way round it, 422 naming obstacle 1.
     body["obstacles"] = json!([
         {"polygon": [[20, 800], [60, 800], [60, 840]], "top_m": 500},
-        {"polygon": [[x - 5.0, y - 60.0], [x + 5.0, y - 60.0], [x + 5.0, y + 60.0], [x - 5.0, y + 60.0]], "top_m": 10000}
+        {"polygon": [[x - 5.0, -10.0], [x + 5.0, -10.0], [x + 5.0, 2000.0], [x - 5.0, 2000.0]], "top_m": 10000}
     ]);
     let p = problem(app.post_json("/v1/replan", &body).await, 422, "infeasible").await;
     let (pointer, message) = first_error(&p);

@@ -16,6 +16,7 @@ use serde_json::{json, Value};
 use crate::api::{spawn_app_with, TestApp};
 
 mod dem;
+mod replan;
 
 /// How a case's body is sent.
 enum Body {

@@ -514,6 +514,8 @@ fn a_replan_of_a_home_mission_follows_the_zigzag_it_flies() {
         plan_id: None,
         clearance_m: None,
         max_offset_m: None,
+        old_path: None,
+        cover_missed: None,
     };
     // Without the old plan (rebuilt from α) and with it (held): the zigzag flown.
     for old in [None, Some(r)] {

@@ -35,6 +35,8 @@ fn replan_with(map: Value) -> Value {
         plan_id: None,
         clearance_m: None,
         max_offset_m: None,
+        old_path: None,
+        cover_missed: None,
     };
     let mut v = serde_json::to_value(request).unwrap();
     v["map"] = map;

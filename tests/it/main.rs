@@ -8,6 +8,7 @@ mod cli;
 mod corpus;
 mod de_sweep;
 mod dem;
+mod detour;
 mod dockerfile;
 mod exports;
 mod fixtures;

@@ -5,11 +5,11 @@ use std::sync::OnceLock;
 use fm2cover::control::Control;
 use fm2cover::export::waypoints::{first_blocked, simplify_path};
 use fm2cover::geometry::{dist3, distance_to_segment};
-use fm2cover::plan::{plan_request, Infeasible, PlanError, PlanResult};
+use fm2cover::plan::{plan_request, PlanError, PlanResult};
 use fm2cover::replan::{replan, replan_held, HeldPlan, NewObstacle, PositionSpec, ReplanRequest};
 use fm2cover::request::Limits;
 
-fn planned() -> &'static PlanResult {
+pub(crate) fn planned() -> &'static PlanResult {
     static PLAN: OnceLock<PlanResult> = OnceLock::new();
     PLAN.get_or_init(|| {
         plan_request(
@@ -22,7 +22,7 @@ fn planned() -> &'static PlanResult {
 }
 
 /// A replan of the example from the old path's point at `at` (a fraction of it).
-fn request(at: f64, obstacles: Vec<NewObstacle>) -> ReplanRequest {
+pub(crate) fn request(at: f64, obstacles: Vec<NewObstacle>) -> ReplanRequest {
     let r = planned();
     let ex = fm2cover::examples::paper();
     let p = r.path[(at * r.path.len() as f64) as usize];
@@ -37,6 +37,8 @@ fn request(at: f64, obstacles: Vec<NewObstacle>) -> ReplanRequest {
         plan_id: None,
         clearance_m: None,
         max_offset_m: None,
+        old_path: None,
+        cover_missed: None,
     }
 }
 
@@ -54,6 +56,7 @@ fn tower(at: f64, half: f64, height: f64) -> NewObstacle {
         ],
         top_m: p[2] + height,
         expires_at: None,
+        velocity_mps: None,
     }
 }
 
@@ -165,6 +168,7 @@ fn an_obstacle_off_the_path_leaves_the_path_unchanged_within_a_cell() {
         polygon: vec![[20.0, 800.0], [60.0, 800.0], [60.0, 840.0], [20.0, 840.0]],
         top_m: 500.0,
         expires_at: None,
+        velocity_mps: None,
     };
     let req = request(0.3, vec![o]);
     let r = replan(&req, &Limits::default(), &Control::new(), Some(old)).unwrap();
@@ -182,7 +186,7 @@ fn an_obstacle_off_the_path_leaves_the_path_unchanged_within_a_cell() {
 }
 
 #[test]
-fn a_wall_across_the_corridor_is_a_422_naming_the_obstacle() {
+fn a_wall_across_the_corridor_is_flown_around_outside_it() {
     let old = planned();
     let r = old;
     let p = r.path[(0.6 * r.path.len() as f64) as usize];
@@ -195,19 +199,34 @@ fn a_wall_across_the_corridor_is_a_422_naming_the_obstacle() {
         ],
         top_m: 10_000.0,
         expires_at: None,
+        velocity_mps: None,
     };
     let harmless = NewObstacle {
         polygon: vec![[20.0, 800.0], [60.0, 800.0], [60.0, 840.0]],
         top_m: 500.0,
         expires_at: None,
+        velocity_mps: None,
     };
-    let req = request(0.4, vec![harmless, wall]);
-    match replan(&req, &Limits::default(), &Control::new(), Some(old)) {
-        Err(PlanError::Infeasible(
-            why @ Infeasible::ObstacleClosesCorridor { obstacle: 1, .. },
-        )) => assert_eq!(why.pointer(), "/obstacles/1"),
-        other => panic!("expected a closed corridor, got {other:?}"),
-    }
+    let req = request(0.4, vec![harmless, wall.clone()]);
+    // The corridor's FM² finds no way (it used to be a 422 naming the wall); the
+    // detour goes round its end, a cell clear of it.
+    let r = replan(&req, &Limits::default(), &Control::new(), Some(old)).expect("a detour");
+    let d = r.detour.expect("a detour report");
+    // It also reaches the corridors of the bands beside: each band passes it.
+    assert!(
+        d.stretches.iter().all(|s| s.obstacles == [1]),
+        "{:?}",
+        d.stretches
+    );
+    let (lo, hi) = (wall.polygon[0], wall.polygon[2]);
+    let clearance = r
+        .plan
+        .path
+        .iter()
+        .map(|q| to_box(*q, [lo[0], lo[1], -1e9], [hi[0], hi[1], 1e9]))
+        .fold(f64::INFINITY, f64::min);
+    assert!(clearance >= 10.0 - 1e-6, "{clearance:.2} m");
+    assert_eq!(r.plan.path.last(), old.path.last());
 }
 
 #[test]
@@ -245,7 +264,7 @@ fn bad_positions_and_expired_obstacles() {
 }
 
 /// The example held as a job holds it: parsed map, zigzag, arc lengths, footprints.
-fn held() -> &'static HeldPlan {
+pub(crate) fn held() -> &'static HeldPlan {
     static HELD: OnceLock<HeldPlan> = OnceLock::new();
     HELD.get_or_init(|| {
         let ex = fm2cover::examples::paper();

@@ -213,6 +213,7 @@ fn a_plan_on_a_planning_grid_replans_around_a_new_tower() {
         ],
         top_m: centre[2] + 60.0,
         expires_at: None,
+        velocity_mps: None,
     };
     let req = ReplanRequest {
         map: ex.map.clone(),
@@ -225,6 +226,8 @@ fn a_plan_on_a_planning_grid_replans_around_a_new_tower() {
         plan_id: None,
         clearance_m: None,
         max_offset_m: None,
+        old_path: None,
+        cover_missed: None,
     };
     let r = replan(&req, &Limits::default(), &Control::new(), Some(&old)).expect("replans");
     let path = &r.plan.path;

@@ -439,6 +439,7 @@
 
   function showResult() {
     const r = state.result;
+    clearReplan();
     const fl = r.flight_level;
     const wp = r.waypoints || {};
     $('summary').replaceChildren(...pairs([
@@ -901,6 +902,7 @@
       ctx.fillStyle = '#ffffff';
       ctx.fillRect(gx - 5, gy - 5, 10, 10); ctx.strokeRect(gx - 5, gy - 5, 10, 10);
     }
+    drawReplan(ctx);
     if (state.marker != null && r) {
       const [mx, my] = toScreen(r.path[state.marker]);
       ctx.strokeStyle = '#111'; ctx.lineWidth = 2;
@@ -1128,6 +1130,7 @@
       markStale();
       setState('ready', 'Changed since the last plan: plan again.');
     }
+    replanButtons();
     draw();
   }
 
@@ -1170,6 +1173,7 @@
 
   function onMapDown(event) {
     if (!state.view || event.button !== 0) return;
+    if (state.drawObstacle) return obstacleDown(event);
     const [sx, sy] = pointer(event);
     if (state.drawing) {
       const p = clampToMap(toWorld(sx, sy));
@@ -1199,7 +1203,10 @@
     $('cursor').textContent = inside && state.terrain
       ? `x ${fmt(w[0], 0)} m, y ${fmt(w[1], 0)} m, ground ${fmt(groundAt(w[0], w[1]), 1)} m`
       : '';
-    if (state.drag >= 0) {
+    if (state.box) {
+      state.box[1] = clampToMap(w);
+      drawUi();
+    } else if (state.drag >= 0) {
       state.area[state.drag] = clampToMap(w);
       areaChanged();
     } else if (state.drawing) {
@@ -1209,6 +1216,7 @@
   }
 
   function onMapUp() {
+    if (state.box) obstacleUp();
     if (state.drag >= 0) {
       state.drag = -1;
       $('map-wrap').classList.remove('dragging');
@@ -1253,6 +1261,135 @@
     areaChanged();
     finishDrawing();
     setState('ready', 'Area updated.');
+  }
+
+  // ---------------------------------------------------------------- replanning
+
+  /** The new obstacles (no-fly columns, [[x, y]] boxes) and the last replan's answer. */
+  state.obstacles = [];
+  state.replanned = null;
+  const NO_FLY_TOP_M = 100000;
+
+  function replanButtons() {
+    const ok = !!(state.result && !state.stale && state.result.path.length);
+    $('draw-obstacle').disabled = !ok;
+    $('replan').disabled = !ok || !state.obstacles.length;
+    $('clear-obstacles').disabled = !state.obstacles.length;
+  }
+
+  function clearReplan() {
+    state.obstacles = [];
+    state.replanned = null;
+    state.box = null;
+    setObstacleDrawing(false);
+    $('replan-summary').hidden = true;
+    replanButtons();
+  }
+
+  function setObstacleDrawing(on) {
+    state.drawObstacle = on;
+    $('draw-obstacle').setAttribute('aria-pressed', String(on));
+    $('map-wrap').classList.toggle('obstacle', on);
+  }
+
+  function obstacleDown(event) {
+    const [sx, sy] = pointer(event);
+    const p = clampToMap(toWorld(sx, sy));
+    state.box = [p, p];
+    event.preventDefault();
+  }
+
+  function obstacleUp() {
+    const [a, b] = state.box;
+    state.box = null;
+    const lo = [Math.min(a[0], b[0]), Math.min(a[1], b[1])], hi = [Math.max(a[0], b[0]), Math.max(a[1], b[1])];
+    if (hi[0] - lo[0] >= 1 && hi[1] - lo[1] >= 1) {
+      state.obstacles.push([lo, [hi[0], lo[1]], hi, [lo[0], hi[1]]].map((p) => [round(p[0]), round(p[1])]));
+      state.replanned = null;
+    }
+    setObstacleDrawing(false);
+    replanButtons();
+    drawUi();
+  }
+
+  /** The path's point about 300 m before the first new obstacle, where the UAV replans. */
+  function replanFrom(path) {
+    const o = state.obstacles[0];
+    const c = [(o[0][0] + o[2][0]) / 2, (o[0][1] + o[2][1]) / 2];
+    let near = 0, best = Infinity;
+    path.forEach((p, i) => {
+      const d = Math.hypot(p[0] - c[0], p[1] - c[1]);
+      if (d < best) { best = d; near = i; }
+    });
+    let k = near, run = 0;
+    while (k > 0 && run < 300) {
+      run += Math.hypot(path[k][0] - path[k - 1][0], path[k][1] - path[k - 1][1]);
+      k -= 1;
+    }
+    return k;
+  }
+
+  async function replan() {
+    clearError();
+    const r = state.result;
+    if (!r || !state.obstacles.length) return;
+    const body = currentRequest();
+    body.alpha_deg = r.alpha_deg;
+    body.position = r.path[replanFrom(r.path)];
+    body.obstacles = state.obstacles.map((polygon) => ({ polygon, top_m: NO_FLY_TOP_M }));
+    body.old_path = r.path;
+    try {
+      setState('planning', 'Replanning…');
+      const answer = await api('POST', '/v1/replan', body);
+      state.replanned = answer;
+      showReplan(answer);
+      setState('done', 'Replanned around the new obstacles.');
+    } catch (e) {
+      state.replanned = null;
+      $('replan-summary').hidden = true;
+      showError(e, 'The replan');
+    }
+    drawUi();
+  }
+
+  function showReplan(a) {
+    const d = a.detour;
+    const rows = [
+      ['Added length', `${fmt(a.changes.added_length_m, 1)} m`],
+      ['Replan time', `${fmt(a.timings_ms.total, 1)} ms`],
+    ];
+    if (d) {
+      rows.push(['Ways', d.stretches.map((s) => s.way).join(', ')]);
+      rows.push(['Left uncovered', `${fmt(d.uncovered_m2, 0)} m²`]);
+      const w = d.stretches.map((s) => s.window).find(Boolean);
+      if (w) rows.push(['Detour window', `${w.columns[0]} × ${w.columns[1]} cells`]);
+    }
+    $('replan-summary').replaceChildren(...pairs(rows));
+    $('replan-summary').hidden = false;
+    $('replan-summary').dataset.ways = d ? d.stretches.map((s) => s.way).join(',') : 'corridor';
+  }
+
+  const OBSTACLE = '#d62728', DETOUR = '#ff9f1c';
+  function drawReplan(ctx) {
+    const boxes = state.obstacles.slice();
+    if (state.box) {
+      const [a, b] = state.box;
+      boxes.push([a, [b[0], a[1]], b, [a[0], b[1]]]);
+    }
+    for (const o of boxes) {
+      ctx.fillStyle = 'rgba(214, 39, 40, 0.35)';
+      ctx.strokeStyle = OBSTACLE; ctx.lineWidth = 2;
+      polyline(ctx, o, true);
+      ctx.fill(); ctx.stroke();
+    }
+    const a = state.replanned;
+    if (!a) return;
+    ctx.strokeStyle = DETOUR; ctx.lineWidth = 3;
+    polyline(ctx, a.path.map((p) => [p[0], p[1]]), false);
+    ctx.stroke();
+    const [ux, uy] = toScreen(a.path[0]);
+    ctx.fillStyle = DETOUR; ctx.strokeStyle = '#111'; ctx.lineWidth = 2;
+    ctx.beginPath(); ctx.arc(ux, uy, 6, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
   }
 
   // ---------------------------------------------------------------- DEM files
@@ -1354,6 +1491,9 @@
     $('clear-area').addEventListener('click', () => { state.area = []; areaChanged(); });
     $('area-apply').addEventListener('click', applyAreaText);
     $('plan').addEventListener('click', plan);
+    $('draw-obstacle').addEventListener('click', () => setObstacleDrawing(!state.drawObstacle));
+    $('replan').addEventListener('click', replan);
+    $('clear-obstacles').addEventListener('click', () => { clearReplan(); drawUi(); });
     $('cancel').addEventListener('click', cancel);
     for (const input of inputs()) {
       input.addEventListener('input', () => { input.removeAttribute('aria-invalid'); invalidate(); });
