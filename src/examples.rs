@@ -58,6 +58,7 @@ pub fn paper() -> PlanRequest {
             }),
             ..ParamsSpec::default()
         },
+        no_fly: Vec::new(),
     }
 }
 

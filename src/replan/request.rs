@@ -160,6 +160,7 @@ fn mission<'h>(
         map: req.map.clone(),
         area: req.area.clone(),
         params: req.params.clone(),
+        no_fly: Vec::new(),
     };
     match base.parse(limits) {
         Ok(mission) => Some(Cow::Owned(mission)),

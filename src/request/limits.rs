@@ -21,6 +21,9 @@ pub const DEFAULT_MAX_FM2_CELLS: u64 = 16_000_000;
 pub const DEFAULT_MAX_VERTICES: usize = 10_000;
 /// Default most obstacles of one request.
 pub const DEFAULT_MAX_OBSTACLES: usize = 1_000;
+/// Most holes of the area, and most no-fly zones, of one request: a thousand tiny
+/// holes plan; each ring also counts against the vertex limit.
+pub const MAX_RINGS: usize = 2_000;
 /// Default most DE evaluations (population × generations) of one request.
 pub const DEFAULT_MAX_DE_EVALUATIONS: u64 = 1_000_000;
 

@@ -10,6 +10,7 @@ pub mod camera;
 mod home;
 pub mod limits;
 mod map;
+pub mod no_fly;
 mod non_finite;
 mod obstacles;
 mod params;
@@ -26,6 +27,7 @@ use crate::terrain::Map;
 pub use area::AreaPolygon;
 pub use home::{HomeSpec, LonLat};
 pub use limits::{Limits, MAX_HEIGHT_M};
+pub use no_fly::{check_clear_of, parse_no_fly, NoFlySpec, NoFlyZone};
 pub use obstacles::{check_obstacles, ObstacleSpec};
 pub use params::Params;
 pub use read::{check_declared_sizes, from_json, read_request, ReadError};
@@ -83,6 +85,8 @@ pub struct Mission {
     pub area: AreaPolygon,
     /// The settings.
     pub params: Params,
+    /// Zones never entered at any height, in the request's order (`no_fly`).
+    pub no_fly: Vec<NoFlyZone>,
 }
 
 impl PlanRequest {
@@ -114,12 +118,50 @@ impl PlanRequest {
             self.check_fit(map, area, params.as_ref(), &mut errors);
         }
         survey::repoint(&mut errors, &self.params);
-        match (map, area, params) {
-            (Some(map), Some(area), Some(params)) if errors.is_empty() => {
-                Ok(Mission { map, area, params })
+        let no_fly = self.parse_no_fly(
+            map.as_ref(),
+            params.as_ref(),
+            origin.as_ref(),
+            limits,
+            &mut errors,
+        );
+        match (map, area, params, no_fly) {
+            (Some(map), Some(area), Some(params), Some(no_fly)) if errors.is_empty() => {
+                Ok(Mission {
+                    map,
+                    area,
+                    params,
+                    no_fly,
+                })
             }
             _ => Err(InvalidRequest(errors)),
         }
+    }
+
+    /// The no-fly zones, their margin one planning cell unless given, none over home.
+    fn parse_no_fly(
+        &self,
+        map: Option<&Map>,
+        params: Option<&Params>,
+        origin: Option<&crate::terrain::GeoOrigin>,
+        limits: &Limits,
+        errors: &mut Vec<FieldError>,
+    ) -> Option<Vec<NoFlyZone>> {
+        let cell = map.map_or(0.0, |m| {
+            m.cell_size() / params.map_or(1, |p| p.refine.max(1)) as f64
+        });
+        let zones = parse_no_fly(
+            &self.no_fly,
+            origin,
+            "/no_fly",
+            cell,
+            limits.max_vertices,
+            errors,
+        )?;
+        if let Some(home) = params.and_then(|p| p.home) {
+            check_clear_of(&zones, home, "/no_fly", "params.home", errors);
+        }
+        Some(zones)
     }
 
     /// The area inside the map, and bands no wider than the map and the area allow.

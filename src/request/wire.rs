@@ -27,6 +27,14 @@ pub struct PlanRequest {
     /// Planner settings; every field optional, defaults are the paper's.
     #[serde(default, deserialize_with = "object::object")]
     pub params: ParamsSpec,
+    /// Zones never entered at any height: polygons in metres or GeoJSON, each with
+    /// a margin (default one planning cell).
+    #[serde(
+        default,
+        skip_serializing_if = "Vec::is_empty",
+        deserialize_with = "object::objects"
+    )]
+    pub no_fly: Vec<super::NoFlySpec>,
 }
 
 /// The map: exactly one of `elevation_m` (with its sizes), `synthetic` or

@@ -33,6 +33,7 @@ fn flat_request() -> PlanRequest {
             flight_level_m: Some(15.0),
             ..ParamsSpec::default()
         },
+        no_fly: Vec::new(),
     }
 }
 

@@ -292,6 +292,7 @@ fn a_held_job_replans_to_the_same_path_without_parsing_the_map_again() {
             map: req.map.clone(),
             area: req.area.clone(),
             params: req.params.clone(),
+            no_fly: Vec::new(),
         };
         let mut map = base.parse(&limits).unwrap().map;
         for o in &obstacles {
