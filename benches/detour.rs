@@ -58,6 +58,7 @@ fn detour_replan(cr: &mut Criterion) {
         max_offset_m: None,
         old_path: None,
         cover_missed: None,
+        no_fly: Vec::new(),
     };
     let stateless = ReplanRequest {
         old_path: Some(old.path.clone()),

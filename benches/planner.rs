@@ -353,6 +353,7 @@ fn replan_mid_mission(cr: &mut Criterion) {
         max_offset_m: None,
         old_path: None,
         cover_missed: None,
+        no_fly: Vec::new(),
     };
     let check = replan(&rq, &limits, &Control::new(), Some(&old)).unwrap();
     assert!(check.changes.added_length_m > 0.0 && check.changes.reused_plan);

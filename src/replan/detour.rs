@@ -7,6 +7,7 @@ use utoipa::ToSchema;
 
 use super::around::{self, Around, DetourWindow};
 use super::local;
+use super::obstacles::Blocker;
 use super::old_path::OldPath;
 use super::request::Input;
 use super::span::{self, Changed, Span};
@@ -33,6 +34,9 @@ pub struct DetourStretch {
     pub way: Way,
     /// Indices in the request's `obstacles` of the new obstacles on this stretch.
     pub obstacles: Vec<usize>,
+    /// Indices in the request's `no_fly` of the zones on this stretch.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub no_fly: Vec<usize>,
     /// Where it leaves the old path (m).
     #[schema(value_type = Vec<f64>)]
     pub leave: [f64; 3],
@@ -133,7 +137,8 @@ fn choose(
     let rest = old.rest();
     let report = DetourStretch {
         way,
-        obstacles: obstacles_of(input, run),
+        obstacles: blockers_of(input, run, Blocker::Obstacle),
+        no_fly: blockers_of(input, run, Blocker::NoFly),
         leave: span.start,
         rejoin: span.rejoin_point,
         length_m: length3(&points),
@@ -158,13 +163,14 @@ fn add_timings(sum: &mut Fm2Timings, t: &Fm2Timings) {
     sum.descent += t.descent;
 }
 
-/// The request indices of the obstacles that meet the stretch's changed columns.
-fn obstacles_of(input: &Input<'_>, run: &Changed) -> Vec<usize> {
+/// The request indices of the obstacles (or zones) that meet the stretch's changed
+/// columns.
+fn blockers_of(input: &Input<'_>, run: &Changed, kind: Blocker) -> Vec<usize> {
     input
         .obstacles
         .iter()
         .zip(&run.touching)
-        .filter(|(_, t)| **t)
+        .filter(|(o, t)| **t && o.blocker == kind)
         .map(|(o, _)| o.index)
         .collect()
 }
@@ -178,10 +184,14 @@ fn no_detour(input: &Input<'_>, run: &Changed, limit_m: f64) -> PlanError {
         Some(col) => (col.at, col.obstacles[0]),
         None => (run.columns.first().map_or((0, 0), |col| col.at), 0),
     };
-    let index = input.obstacles.get(n).map_or(0, |o| o.index);
+    let (index, blocker) = input
+        .obstacles
+        .get(n)
+        .map_or((0, Blocker::Obstacle), |o| (o.index, o.blocker));
+    let (what, field) = blocker.names();
     Infeasible::NoDetour {
-        what: "obstacle",
-        field: "obstacles",
+        what,
+        field,
         index,
         limit_m,
         x: (at.0 as f64 + 0.5) * c,

@@ -22,6 +22,7 @@ mod held;
 mod infeasible;
 mod local;
 mod missed;
+mod no_fly;
 mod obstacles;
 mod old_path;
 mod report;
@@ -107,7 +108,7 @@ fn replan_with(
     control.report(Stage::Arrival, 0.0);
     let new = match changed {
         None => splice::unchanged(&input, &old),
-        Some(changed) if input.overfly.is_none() => {
+        Some(changed) if input.overfly.is_none() && input.no_fly.is_empty() => {
             // Without allow_overfly, the corridor's FM² as before wherever it finds a
             // way; the detours where it finds none.
             let span = span::find(&input, &old, &changed);
@@ -122,13 +123,19 @@ fn replan_with(
         }
         Some(changed) => detour::plan(&input, &old, &changed, &settings, control, None)?,
     };
+    let mut new = new;
+    let detour = missed::account(&input, &old, &mut new, control)?;
+    // Never inside a no-fly zone, checked exactly on the path flown.
+    no_fly::check_path(&input.no_fly, &new.points, around::reach_limit(&input))?;
     let clock = report::Clock {
         start,
         validate,
         old_path,
         fm2: ms(t),
     };
-    Ok(report::build(&input, held, &old, new, clock, control)?)
+    Ok(report::build(
+        &input, held, &old, new, detour, clock, control,
+    )?)
 }
 
 use crate::control::elapsed_ms as ms;

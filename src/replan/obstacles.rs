@@ -93,6 +93,27 @@ pub(super) struct UsedObstacle {
     /// Its polygon grown by the clearance: one ring or more. A moving obstacle's is
     /// the volume it sweeps (see [`Moving`]), grown.
     pub inflated: Vec<Vec<[f64; 2]>>,
+    /// A new obstacle or a no-fly zone.
+    pub blocker: Blocker,
+}
+
+/// What a blocked column is blocked by.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Blocker {
+    /// A new obstacle (`obstacles`).
+    Obstacle,
+    /// A no-fly zone (`no_fly`).
+    NoFly,
+}
+
+impl Blocker {
+    /// Its name in words and the request's array holding it.
+    pub fn names(self) -> (&'static str, &'static str) {
+        match self {
+            Self::Obstacle => ("obstacle", "obstacles"),
+            Self::NoFly => ("no-fly zone", "no_fly"),
+        }
+    }
 }
 
 /// The fastest obstacle a replan takes (m/s along each axis).
@@ -217,6 +238,7 @@ pub(super) fn add_to_map(
                 index: o.index,
                 ring: o.ring.vertices().to_vec(),
                 inflated,
+                blocker: Blocker::Obstacle,
             }
         })
         .collect();

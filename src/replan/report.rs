@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::held::Held;
-use super::missed::{self, DetourReport};
+use super::missed::DetourReport;
 use super::ms;
 use super::old_path::OldPath;
 use super::request::Input;
@@ -84,12 +84,12 @@ pub(super) fn build(
     input: &Input<'_>,
     held: Held<'_>,
     old: &OldPath<'_>,
-    mut new: NewPath,
+    new: NewPath,
+    detour: Option<DetourReport>,
     clock: Clock,
     control: &Control,
 ) -> Result<ReplanResult, Cancelled> {
     let t = Instant::now();
-    let detour = missed::account(input, old, &mut new, control)?;
     let (map, p) = (&input.mission.map, &input.mission.params);
     let shared = old.full.len().saturating_sub(new.tail_start);
     let path_length_m = length3(&new.points);

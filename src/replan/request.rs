@@ -14,7 +14,8 @@ use super::ARC_STEP_M;
 use crate::coverage::Zigzag;
 use crate::geometry::dist2;
 use crate::request::{
-    AreaSpec, FieldError, InvalidRequest, Limits, MapSpec, Mission, ParamsSpec, PlanRequest,
+    AreaSpec, FieldError, InvalidRequest, Limits, MapSpec, Mission, NoFlySpec, NoFlyZone,
+    ParamsSpec, PlanRequest,
 };
 use crate::terrain::Map;
 
@@ -99,6 +100,14 @@ pub struct ReplanRequest {
     /// false).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cover_missed: Option<bool>,
+    /// Zones never entered at any height (the plan's `no_fly`, and any new): the new
+    /// path keeps out of each and its margin, detouring where the old path enters one.
+    #[serde(
+        default,
+        skip_serializing_if = "Vec::is_empty",
+        deserialize_with = "crate::request::object::objects"
+    )]
+    pub no_fly: Vec<NoFlySpec>,
 }
 
 /// A replan request checked: the plan being flown, where the UAV is along it, and
@@ -128,6 +137,8 @@ pub(super) struct Input<'h> {
     pub cover_missed: bool,
     /// The request's `old_path`, its steps at most half a cell.
     pub old_path: Option<Vec<[f64; 3]>>,
+    /// The no-fly zones.
+    pub no_fly: Vec<NoFlyZone>,
 }
 
 impl Input<'_> {
@@ -204,6 +215,7 @@ struct Fields {
     clearance: f64,
     max_offset: f64,
     old_path: Option<Vec<[f64; 3]>>,
+    no_fly: Vec<NoFlyZone>,
 }
 
 impl Fields {
@@ -245,7 +257,12 @@ impl Fields {
             (Some(path), Some(m)) => super::old_path::check(path, &m.map, errors).map(Some),
             (Some(_), None) => None,
         };
+        let no_fly = match mission {
+            Some(m) => super::no_fly::parse(&req.no_fly, &m.map, limits, errors),
+            None => None,
+        };
         Some(Self {
+            no_fly: no_fly?,
             position: position?,
             progress: progress?,
             obstacles,
@@ -349,14 +366,23 @@ fn locate<'h>(
         margin_m: mission.params.corridor_radius_m + mission.params.band_spacing_m,
         step_m: mission.map.cell_size(),
     };
-    let (new_map, obstacles) = add_to_map(
+    let (mut new_map, mut obstacles) = add_to_map(
         &mission.map,
         fields.obstacles,
         fields.clearance,
         overfly != Some(false),
         &moving,
     );
-    if !new_map.is_free_point(position) {
+    obstacles.extend(super::no_fly::add_to_map(&mut new_map, &fields.no_fly));
+    let before = errors.len();
+    crate::request::check_clear_of(
+        &fields.no_fly,
+        [position[0], position[1]],
+        "/no_fly",
+        "the UAV's position",
+        errors,
+    );
+    if errors.len() == before && !new_map.is_free_point(position) {
         errors.push(FieldError::new(
             "/position",
             format!(
@@ -399,5 +425,6 @@ fn locate<'h>(
         overfly,
         cover_missed: req.cover_missed.unwrap_or(false),
         old_path: fields.old_path,
+        no_fly: fields.no_fly,
     })
 }

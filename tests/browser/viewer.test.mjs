@@ -204,6 +204,8 @@ async function main() {
 
     // Replanning: draw a 60 m no-fly box across the middle of band 2, replan, see
     // the detour drawn round it.
+    await page.click('#draw-obstacle');
+    await page.locator('#map-wrap').scrollIntoViewIfNeeded();
     const wrapBox = await page.locator('#map-wrap').boundingBox();
     const [ex, ey, pad] = [1180, 870, 10];
     const s = Math.min((wrapBox.width - 2 * pad) / ex, (wrapBox.height - 2 * pad) / ey);
@@ -211,7 +213,6 @@ async function main() {
     const screen = (x, y) => [wrapBox.x + ox + x * s, wrapBox.y + oy + (ey - y) * s];
     const band = result.bands[2];
     const mid = [(band.start[0] + band.end[0]) / 2, (band.start[1] + band.end[1]) / 2];
-    await page.click('#draw-obstacle');
     await page.mouse.move(...screen(mid[0] - 30, mid[1] - 30));
     await page.mouse.down();
     await page.mouse.move(...screen(mid[0] + 30, mid[1] + 30), { steps: 5 });

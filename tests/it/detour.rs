@@ -196,6 +196,85 @@ fn check_detour(name: &str, centre: [f64; 2], side: f64, r: &ReplanResult) {
     assert!(path.iter().all(|p| problem.map.is_free_point(*p)));
 }
 
+/// The column as a no-fly zone (`no_fly`, its margin the default cell) instead of an
+/// obstacle.
+fn zone_request(uav: [f64; 2], centre: [f64; 2], side: f64) -> fm2cover::replan::ReplanRequest {
+    let mut req = request(0.0, vec![]);
+    req.position = PositionSpec::Local(on_path(uav));
+    req.no_fly = vec![fm2cover::request::NoFlySpec {
+        polygon: Some(column(centre, side).polygon),
+        ..Default::default()
+    }];
+    req
+}
+
+/// The least distance in the plane from the path, its points and the middles of its
+/// steps, to the square of side `side` at `centre`.
+fn path_clearance(path: &[[f64; 3]], centre: [f64; 2], side: f64) -> f64 {
+    let h = side / 2.0;
+    let (lo, hi) = (
+        [centre[0] - h, centre[1] - h],
+        [centre[0] + h, centre[1] + h],
+    );
+    let middles = path
+        .windows(2)
+        .map(|w| std::array::from_fn(|d| (w[0][d] + w[1][d]) / 2.0));
+    path.iter()
+        .copied()
+        .chain(middles)
+        .map(|p| to_square(p, lo, hi))
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn a_no_fly_zone_on_the_path_is_never_entered_and_the_old_path_is_rejoined() {
+    let b = &planned().bands[2];
+    let uav = lerp(b.start, b.end, 0.1);
+    let limits = Limits::default();
+    for (centre, side) in [
+        (band_middle(), 50.0),
+        (band_middle(), 150.0),
+        (turn_apex(), 50.0),
+    ] {
+        let req = zone_request(uav, centre, side);
+        let r = replan(&req, &limits, &Control::new(), Some(planned())).expect("a detour");
+        check_detour(&format!("no_fly {side} m"), centre, side, &r);
+        let d = r.detour.as_ref().unwrap();
+        assert!(d
+            .stretches
+            .iter()
+            .all(|s| s.no_fly == [0] && s.obstacles.is_empty()));
+        // The margin (a cell) and half a cell more for the steps.
+        let clearance = path_clearance(&r.plan.path, centre, side);
+        assert!(clearance >= CELL, "{clearance:.2} m");
+        // The same held, and stateless.
+        let with_job = replan_held(&req, &limits, &Control::new(), held()).unwrap();
+        assert_eq!(with_job.plan.path, r.plan.path);
+    }
+    // The UAV inside a zone is a 422 at the zone.
+    let req = zone_request(uav, uav, 50.0);
+    match replan(&req, &limits, &Control::new(), Some(planned())) {
+        Err(PlanError::Invalid(e)) => assert_eq!(e.0[0].pointer, "/no_fly/0", "{e:?}"),
+        other => panic!("expected a 422, got {other:?}"),
+    }
+    // A zone across the whole map: no way round, named.
+    let c = band_middle();
+    let mut req = zone_request(uav, c, 50.0);
+    req.no_fly[0].polygon = Some(vec![
+        [-10.0, c[1] - 25.0],
+        [1190.0, c[1] - 25.0],
+        [1190.0, c[1] + 25.0],
+        [-10.0, c[1] + 25.0],
+    ]);
+    match replan(&req, &limits, &Control::new(), Some(planned())) {
+        Err(PlanError::Infeasible(why @ Infeasible::NoDetour { .. })) => {
+            assert_eq!(why.pointer(), "/no_fly/0");
+            assert!(why.to_string().contains("no-fly zone 0"), "{why}");
+        }
+        other => panic!("expected no detour, got {other:?}"),
+    }
+}
+
 #[test]
 fn a_no_fly_column_across_a_straight_band_is_flown_around() {
     let b = &planned().bands[2];

@@ -516,6 +516,7 @@ fn a_replan_of_a_home_mission_follows_the_zigzag_it_flies() {
         max_offset_m: None,
         old_path: None,
         cover_missed: None,
+        no_fly: Vec::new(),
     };
     // Without the old plan (rebuilt from α) and with it (held): the zigzag flown.
     for old in [None, Some(r)] {

@@ -37,6 +37,7 @@ fn replan_with(map: Value) -> Value {
         max_offset_m: None,
         old_path: None,
         cover_missed: None,
+        no_fly: Vec::new(),
     };
     let mut v = serde_json::to_value(request).unwrap();
     v["map"] = map;

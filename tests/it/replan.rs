@@ -39,6 +39,7 @@ pub(crate) fn request(at: f64, obstacles: Vec<NewObstacle>) -> ReplanRequest {
         max_offset_m: None,
         old_path: None,
         cover_missed: None,
+        no_fly: Vec::new(),
     }
 }
 

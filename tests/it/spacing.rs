@@ -228,6 +228,7 @@ fn a_plan_on_a_planning_grid_replans_around_a_new_tower() {
         max_offset_m: None,
         old_path: None,
         cover_missed: None,
+        no_fly: Vec::new(),
     };
     let r = replan(&req, &Limits::default(), &Control::new(), Some(&old)).expect("replans");
     let path = &r.plan.path;

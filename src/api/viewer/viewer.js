@@ -1340,7 +1340,7 @@
     body.old_path = r.path;
     try {
       setState('planning', 'Replanning…');
-      const answer = await api('POST', '/v1/replan', body);
+      const { data: answer } = await api('POST', '/v1/replan', body);
       state.replanned = answer;
       showReplan(answer);
       setState('done', 'Replanned around the new obstacles.');

@@ -77,6 +77,25 @@ pub(super) fn cases() -> Vec<Case> {
             "/cover_missed",
         ),
         invalid(
+            "a no-fly zone of two points",
+            replan_with(|v| v["no_fly"] = json!([{"polygon": [[10, 10], [20, 10]]}])),
+            "/no_fly/0/polygon",
+        ),
+        invalid(
+            "a no-fly zone of negative margin",
+            replan_with(|v| {
+                v["no_fly"] = json!([{"polygon": [[10, 10], [20, 10], [20, 20]], "margin_m": -1}])
+            }),
+            "/no_fly/0/margin_m",
+        ),
+        invalid(
+            "the UAV in a no-fly zone",
+            replan_with(|v| {
+                v["no_fly"] = json!([{"polygon": [[90, 55], [110, 55], [110, 75], [90, 75]]}])
+            }),
+            "/no_fly/0",
+        ),
+        invalid(
             "allow_overfly that is not a boolean",
             replan_with(|v| v["params"]["allow_overfly"] = json!(1)),
             "/params/allow_overfly",
