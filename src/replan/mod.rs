@@ -16,9 +16,13 @@
 //! `splice` joins the old path's ends to the new stretch; `report` builds the answer.
 
 mod along;
+mod around;
+mod detour;
 mod held;
 mod infeasible;
 mod local;
+mod missed;
+mod no_fly;
 mod obstacles;
 mod old_path;
 mod report;
@@ -33,7 +37,10 @@ use crate::plan::{self, PlanError, PlanResult};
 use crate::request::{FieldError, InvalidRequest, Limits};
 use held::Held;
 
+pub use around::DetourWindow;
+pub use detour::{DetourStretch, Way};
 pub use held::{HeldPlan, UnbuiltHeldPlan};
+pub use missed::DetourReport;
 pub use report::{ReplanChanges, ReplanResult};
 pub use request::{NewObstacle, PositionSpec, ReplanRequest};
 
@@ -101,19 +108,34 @@ fn replan_with(
     control.report(Stage::Arrival, 0.0);
     let new = match changed {
         None => splice::unchanged(&input, &old),
-        Some(changed) => {
+        Some(changed) if input.overfly.is_none() && input.no_fly.is_empty() => {
+            // Without allow_overfly, the corridor's FM² as before wherever it finds a
+            // way; the detours where it finds none.
             let span = span::find(&input, &old, &changed);
-            let head = local::solve(&input, &span, &changed, &settings, control)?;
-            splice::join(&input, &old, &span, head)
+            match local::solve(&input, &span, &changed, &settings, control) {
+                Ok(head) => splice::join(&input, &old, &span, head),
+                Err(e @ PlanError::Infeasible(_)) => {
+                    let tried = Some((span, Err(e)));
+                    detour::plan(&input, &old, &changed, &settings, control, tried)?
+                }
+                Err(e) => return Err(e),
+            }
         }
+        Some(changed) => detour::plan(&input, &old, &changed, &settings, control, None)?,
     };
+    let mut new = new;
+    let detour = missed::account(&input, &old, &mut new, control)?;
+    // Never inside a no-fly zone, checked exactly on the path flown.
+    no_fly::check_path(&input.no_fly, &new.points, around::reach_limit(&input))?;
     let clock = report::Clock {
         start,
         validate,
         old_path,
         fm2: ms(t),
     };
-    Ok(report::build(&input, held, &old, new, clock, control)?)
+    Ok(report::build(
+        &input, held, &old, new, detour, clock, control,
+    )?)
 }
 
 use crate::control::elapsed_ms as ms;

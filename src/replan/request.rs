@@ -9,12 +9,13 @@ use utoipa::ToSchema;
 
 use super::along::Along;
 use super::held::{check_held, Held};
-use super::obstacles::{add_to_map, check_obstacles, CheckedObstacle, UsedObstacle};
+use super::obstacles::{add_to_map, check_obstacles, CheckedObstacle, Moving, UsedObstacle};
 use super::ARC_STEP_M;
 use crate::coverage::Zigzag;
 use crate::geometry::dist2;
 use crate::request::{
-    AreaSpec, FieldError, InvalidRequest, Limits, MapSpec, Mission, ParamsSpec, PlanRequest,
+    AreaSpec, FieldError, InvalidRequest, Limits, MapSpec, Mission, NoFlySpec, NoFlyZone,
+    ParamsSpec, PlanRequest,
 };
 use crate::terrain::Map;
 
@@ -48,6 +49,11 @@ pub struct NewObstacle {
     /// When it stops mattering (RFC 3339); an obstacle already expired is ignored.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub expires_at: Option<String>,
+    /// Its ground velocity [vx, vy] (m/s, east and north): the replan keeps clear of
+    /// the volume it sweeps while the UAV flies past it at `params.speed_mps`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Vec<f64>>)]
+    pub velocity_mps: Option<[f64; 2]>,
 }
 
 /// A replan request: the plan's own map, area and parameters, its α, the UAV's
@@ -83,6 +89,25 @@ pub struct ReplanRequest {
     /// How far the UAV may be from the zigzag (default the corridor radius).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_offset_m: Option<f64>,
+    /// The path being flown, `[[x, y, z]]` (a result's `path`, or its
+    /// `waypoints.points`), in place of `plan_id`: the replan then runs no FM² of the
+    /// old plan, and needs no job held by this replica.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Vec<Vec<f64>>>)]
+    pub old_path: Option<Vec<[f64; 3]>>,
+    /// Fly the stretch of band that a detour leaves uncovered after the obstacle, as
+    /// an extra leg from the rejoin point and back, where it can be reached (default
+    /// false).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cover_missed: Option<bool>,
+    /// Zones never entered at any height (the plan's `no_fly`, and any new): the new
+    /// path keeps out of each and its margin, detouring where the old path enters one.
+    #[serde(
+        default,
+        skip_serializing_if = "Vec::is_empty",
+        deserialize_with = "crate::request::object::objects"
+    )]
+    pub no_fly: Vec<NoFlySpec>,
 }
 
 /// A replan request checked: the plan being flown, where the UAV is along it, and
@@ -105,6 +130,15 @@ pub(super) struct Input<'h> {
     pub new_map: Map,
     /// The new obstacles that have not expired.
     pub obstacles: Vec<UsedObstacle>,
+    /// `params.allow_overfly` as given: `None` keeps the corridor's FM² wherever it
+    /// finds a way, and detours only where it does not.
+    pub overfly: Option<bool>,
+    /// Whether to fly the stretch a detour misses as an extra leg.
+    pub cover_missed: bool,
+    /// The request's `old_path`, its steps at most half a cell.
+    pub old_path: Option<Vec<[f64; 3]>>,
+    /// The no-fly zones.
+    pub no_fly: Vec<NoFlyZone>,
 }
 
 impl Input<'_> {
@@ -136,7 +170,7 @@ pub(super) fn parse<'h>(
     let fields = Fields::parse(req, mission.as_deref(), limits, &mut errors);
     let input = match (mission, fields) {
         (Some(mission), Some(fields)) if alpha_ok => {
-            locate(mission, req.alpha_deg, fields, held, &mut errors)
+            locate(mission, req, fields, held, &mut errors)
         }
         _ => None,
     };
@@ -160,6 +194,7 @@ fn mission<'h>(
         map: req.map.clone(),
         area: req.area.clone(),
         params: req.params.clone(),
+        no_fly: Vec::new(),
     };
     match base.parse(limits) {
         Ok(mission) => Some(Cow::Owned(mission)),
@@ -179,6 +214,8 @@ struct Fields {
     obstacles: Vec<CheckedObstacle>,
     clearance: f64,
     max_offset: f64,
+    old_path: Option<Vec<[f64; 3]>>,
+    no_fly: Vec<NoFlyZone>,
 }
 
 impl Fields {
@@ -215,12 +252,23 @@ impl Fields {
             radius.map(|r| (r, "the corridor radius")),
             errors,
         );
+        let old_path = match (&req.old_path, mission) {
+            (None, _) => Some(None),
+            (Some(path), Some(m)) => super::old_path::check(path, &m.map, errors).map(Some),
+            (Some(_), None) => None,
+        };
+        let no_fly = match mission {
+            Some(m) => super::no_fly::parse(&req.no_fly, &m.map, limits, errors),
+            None => None,
+        };
         Some(Self {
+            no_fly: no_fly?,
             position: position?,
             progress: progress?,
             obstacles,
             clearance: clearance?,
             max_offset: max_offset?,
+            old_path: old_path?,
         })
     }
 }
@@ -284,22 +332,13 @@ fn metres(
 /// and `progress_m` no farther than the zigzag's end. `None` when it is farther.
 fn locate<'h>(
     mission: Cow<'h, Mission>,
-    alpha_deg: f64,
+    req: &ReplanRequest,
     fields: Fields,
     held: Held<'h>,
     errors: &mut Vec<FieldError>,
 ) -> Option<Input<'h>> {
-    let (new_map, obstacles) = add_to_map(&mission.map, fields.obstacles, fields.clearance);
+    let alpha_deg = req.alpha_deg;
     let position = fields.position;
-    if !new_map.is_free_point(position) {
-        errors.push(FieldError::new(
-            "/position",
-            format!(
-                "({:.1}, {:.1}, {:.1}) lies outside the map, in terrain or in an obstacle",
-                position[0], position[1], position[2]
-            ),
-        ));
-    }
     let (zigzag, along) = match held {
         Held::Plan(h) => (Cow::Borrowed(&h.zigzag), Along::new(&h.line)),
         _ => {
@@ -315,19 +354,52 @@ fn locate<'h>(
         }
     };
     let progress = match fields.progress {
-        Some(s) if s > along.total + 1e-6 => {
-            errors.push(FieldError::new(
-                "/progress_m",
-                format!(
-                    "must be between 0 and the zigzag's length ({:.1} m)",
-                    along.total
-                ),
-            ));
-            None
-        }
+        Some(s) if s > along.total + 1e-6 => None,
         Some(s) => Some(s),
         None => Some(along.project([position[0], position[1]]).0),
     };
+    let overfly = req.params.allow_overfly;
+    let moving = Moving {
+        along: &along,
+        progress: progress.unwrap_or(0.0),
+        speed_mps: mission.params.speed_mps,
+        margin_m: mission.params.corridor_radius_m + mission.params.band_spacing_m,
+        step_m: mission.map.cell_size(),
+    };
+    let (mut new_map, mut obstacles) = add_to_map(
+        &mission.map,
+        fields.obstacles,
+        fields.clearance,
+        overfly != Some(false),
+        &moving,
+    );
+    obstacles.extend(super::no_fly::add_to_map(&mut new_map, &fields.no_fly));
+    let before = errors.len();
+    crate::request::check_clear_of(
+        &fields.no_fly,
+        [position[0], position[1]],
+        "/no_fly",
+        "the UAV's position",
+        errors,
+    );
+    if errors.len() == before && !new_map.is_free_point(position) {
+        errors.push(FieldError::new(
+            "/position",
+            format!(
+                "({:.1}, {:.1}, {:.1}) lies outside the map, in terrain or in an obstacle",
+                position[0], position[1], position[2]
+            ),
+        ));
+    }
+    if progress.is_none() {
+        errors.push(FieldError::new(
+            "/progress_m",
+            format!(
+                "must be between 0 and the zigzag's length ({:.1} m)",
+                along.total
+            ),
+        ));
+    }
     if let Some(progress) = progress {
         let on_line = along.point_at(progress);
         let offset = dist2(on_line, [position[0], position[1]]);
@@ -350,5 +422,9 @@ fn locate<'h>(
         progress: progress?,
         new_map,
         obstacles,
+        overfly,
+        cover_missed: req.cover_missed.unwrap_or(false),
+        old_path: fields.old_path,
+        no_fly: fields.no_fly,
     })
 }

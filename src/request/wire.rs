@@ -27,6 +27,14 @@ pub struct PlanRequest {
     /// Planner settings; every field optional, defaults are the paper's.
     #[serde(default, deserialize_with = "object::object")]
     pub params: ParamsSpec,
+    /// Zones never entered at any height: polygons in metres or GeoJSON, each with
+    /// a margin (default one planning cell).
+    #[serde(
+        default,
+        skip_serializing_if = "Vec::is_empty",
+        deserialize_with = "object::objects"
+    )]
+    pub no_fly: Vec<super::NoFlySpec>,
 }
 
 /// The map: exactly one of `elevation_m` (with its sizes), `synthetic` or
@@ -197,6 +205,12 @@ pub struct ParamsSpec {
     /// `waypoints.tolerance_m` reports the tolerance that made it fit.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_mission_items: Option<u64>,
+    /// `/v1/replan` only: whether a detour may climb over a new obstacle that has a
+    /// top (default true). Climbing over and going around are then both tried and the
+    /// shorter is flown; with false the new obstacles are walls up to the grid's top.
+    /// A plan ignores it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub allow_overfly: Option<bool>,
 }
 
 /// Differential Evolution settings (all optional; defaults are the paper's).
