@@ -58,6 +58,9 @@ pub fn paper() -> PlanRequest {
             }),
             ..ParamsSpec::default()
         },
+        fleet: None,
+        reserve_fraction: None,
+        min_separation_m: None,
     }
 }
 

@@ -343,7 +343,12 @@ mod tests {
             survey: None,
             max_mission_items: None,
         };
-        let mission = Mission { map, area, params };
+        let mission = Mission {
+            map,
+            area,
+            params,
+            fleet: None,
+        };
         let limits = Limits {
             max_fm2_cells: 1_000_000,
             ..Limits::default()

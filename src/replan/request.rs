@@ -160,6 +160,9 @@ fn mission<'h>(
         map: req.map.clone(),
         area: req.area.clone(),
         params: req.params.clone(),
+        fleet: None,
+        reserve_fraction: None,
+        min_separation_m: None,
     };
     match base.parse(limits) {
         Ok(mission) => Some(Cow::Owned(mission)),

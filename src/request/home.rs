@@ -38,8 +38,18 @@ pub(super) fn parse_home(
     map: Option<&Map>,
     errors: &mut Vec<FieldError>,
 ) -> Option<[f64; 2]> {
+    parse_home_at(spec, map, "/params/home", errors)
+}
+
+/// [`parse_home`] for a home given at `pointer` (a fleet's vehicles have their own).
+pub(super) fn parse_home_at(
+    spec: Option<&HomeSpec>,
+    map: Option<&Map>,
+    pointer: &str,
+    errors: &mut Vec<FieldError>,
+) -> Option<[f64; 2]> {
     let mut fail = |message: String| {
-        errors.push(FieldError::new("/params/home", message));
+        errors.push(FieldError::new(pointer, message));
         None
     };
     let local = match spec? {

@@ -7,6 +7,7 @@
 
 mod area;
 pub mod camera;
+pub mod fleet;
 mod home;
 pub mod limits;
 mod map;
@@ -83,6 +84,8 @@ pub struct Mission {
     pub area: AreaPolygon,
     /// The settings.
     pub params: Params,
+    /// The vehicles sharing the area, when the request has a fleet.
+    pub fleet: Option<fleet::Fleet>,
 }
 
 impl PlanRequest {
@@ -113,11 +116,21 @@ impl PlanRequest {
         if let (Some(map), Some(area)) = (&map, &area) {
             self.check_fit(map, area, params.as_ref(), &mut errors);
         }
+        let fleet = fleet::parse_fleet(
+            self,
+            map.as_ref(),
+            area.as_ref(),
+            params.as_ref(),
+            &mut errors,
+        );
         survey::repoint(&mut errors, &self.params);
         match (map, area, params) {
-            (Some(map), Some(area), Some(params)) if errors.is_empty() => {
-                Ok(Mission { map, area, params })
-            }
+            (Some(map), Some(area), Some(params)) if errors.is_empty() => Ok(Mission {
+                map,
+                area,
+                params,
+                fleet,
+            }),
             _ => Err(InvalidRequest(errors)),
         }
     }

@@ -27,6 +27,17 @@ pub struct PlanRequest {
     /// Planner settings; every field optional, defaults are the paper's.
     #[serde(default, deserialize_with = "object::object")]
     pub params: ParamsSpec,
+    /// Vehicles sharing the area: a list, or `{count, home, ...}` of vehicles alike.
+    /// Without it one vehicle flies the whole area, as `params` says.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fleet: Option<super::fleet::FleetSpec>,
+    /// With `fleet`: the fraction of each battery kept back, in [0, 0.9) (default 0.2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reserve_fraction: Option<f64>,
+    /// With `fleet`: the least horizontal distance (m) between vehicles in the air at
+    /// once; start times are offset to keep it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_separation_m: Option<f64>,
 }
 
 /// The map: exactly one of `elevation_m` (with its sizes), `synthetic` or

@@ -33,6 +33,9 @@ fn flat_request() -> PlanRequest {
             flight_level_m: Some(15.0),
             ..ParamsSpec::default()
         },
+        fleet: None,
+        reserve_fraction: None,
+        min_separation_m: None,
     }
 }
 

@@ -292,6 +292,9 @@ fn a_held_job_replans_to_the_same_path_without_parsing_the_map_again() {
             map: req.map.clone(),
             area: req.area.clone(),
             params: req.params.clone(),
+            fleet: None,
+            reserve_fraction: None,
+            min_separation_m: None,
         };
         let mut map = base.parse(&limits).unwrap().map;
         for o in &obstacles {
