@@ -178,6 +178,24 @@ impl FromRequestParts<AppState> for MissionQuery {
                         options.footprints = on;
                     }
                 }
+                "vehicle" | "sortie" => {
+                    let n = value.parse::<usize>().ok().filter(|n| *n >= 1);
+                    let Some(n) = n else {
+                        return Err(ApiError::BadParameter {
+                            name: if key == "vehicle" {
+                                "vehicle"
+                            } else {
+                                "sortie"
+                            },
+                            detail: "a number from 1".into(),
+                        });
+                    };
+                    if key == "vehicle" {
+                        options.vehicle = Some(n);
+                    } else {
+                        options.sortie = Some(n);
+                    }
+                }
                 _ => {}
             }
         }

@@ -24,6 +24,10 @@ impl From<ExportError> for ApiError {
                 name: "survey",
                 detail: e.to_string(),
             },
+            ExportError::NoSortie(detail) => Self::BadParameter {
+                name: "vehicle",
+                detail,
+            },
             // Only `render` cancels, and it answers for its cancellations itself.
             ExportError::Cancelled => Self::Internal(e.to_string()),
         }

@@ -22,6 +22,8 @@ pub enum Format {
     Wpl,
     /// KML 2.2 for Google Earth (needs `map.origin`).
     Kml,
+    /// A fleet plan's `.plan`, WPL and KML of every sortie in one zip.
+    Zip,
 }
 
 /// The media type of GeoJSON (RFC 7946 §12).
@@ -29,10 +31,17 @@ pub const GEO_JSON: &str = "application/geo+json";
 
 impl Format {
     /// Every format, in the order of [`Format::NAMES`].
-    pub const ALL: [Self; 5] = [Self::Json, Self::GeoJson, Self::Qgc, Self::Wpl, Self::Kml];
+    pub const ALL: [Self; 6] = [
+        Self::Json,
+        Self::GeoJson,
+        Self::Qgc,
+        Self::Wpl,
+        Self::Kml,
+        Self::Zip,
+    ];
 
     /// The formats' names, as `--format` and `?format=` take them.
-    pub const NAMES: &'static [&'static str] = &["json", "geojson", "qgc", "wpl", "kml"];
+    pub const NAMES: &'static [&'static str] = &["json", "geojson", "qgc", "wpl", "kml", "zip"];
 
     /// The format's name (`json`, `geojson`, `qgc`, `wpl`, `kml`).
     pub fn name(self) -> &'static str {
@@ -42,6 +51,7 @@ impl Format {
             Self::Qgc => "qgc",
             Self::Wpl => "wpl",
             Self::Kml => "kml",
+            Self::Zip => "zip",
         }
     }
 
@@ -58,6 +68,7 @@ impl Format {
             Self::Qgc => "QGroundControl .plan (needs map.origin)",
             Self::Wpl => "QGC WPL 110 text, as Mission Planner reads it (needs map.origin)",
             Self::Kml => "KML 2.2 (needs map.origin)",
+            Self::Zip => "A fleet plan's mission files, every sortie's (needs map.origin)",
         }
     }
 
@@ -68,6 +79,7 @@ impl Format {
             Self::GeoJson => GEO_JSON,
             Self::Wpl => "text/plain; charset=utf-8",
             Self::Kml => "application/vnd.google-earth.kml+xml",
+            Self::Zip => "application/zip",
         }
     }
 
@@ -90,6 +102,7 @@ impl Format {
             Self::Qgc => Some("fm2cover.plan"),
             Self::Wpl => Some("fm2cover.waypoints"),
             Self::Kml => Some("fm2cover.kml"),
+            Self::Zip => Some("fm2cover-fleet.zip"),
         }
     }
 }
@@ -177,6 +190,14 @@ pub fn render<R: Exportable>(
 ) -> Result<Rendered, RenderError> {
     control.checkpoint().map_err(|_| ExportError::Cancelled)?;
     let with_path = || result.with_path().ok_or(ExportError::NoPath);
+    if let Some(one) = fleet_sortie(result.with_path(), format, mission)? {
+        let plain = MissionOptions {
+            vehicle: None,
+            sortie: None,
+            ..*mission
+        };
+        return render(&one, format, &plain, layout, control);
+    }
     let bytes = match format {
         Format::Json => json(result, layout, "result", control)?,
         Format::GeoJson => match result.with_path() {
@@ -211,12 +232,32 @@ pub fn render<R: Exportable>(
             wpl::wpl(r, &r.waypoints, mission, control)?.into_bytes()
         }
         Format::Kml => kml::kml(with_path()?, control)?.into_bytes(),
+        Format::Zip => super::fleet::zip(with_path()?, mission, control)?,
     };
     Ok(Rendered {
         bytes,
         media_type: format.media_type(),
         file_name: format.file_name(),
     })
+}
+
+/// With `?vehicle=` a fleet plan's sortie as a plan of its own; a fleet plan's
+/// mission files need one (the joined survey paths are no mission).
+fn fleet_sortie(
+    plan: Option<&PlanResult>,
+    format: Format,
+    mission: &MissionOptions,
+) -> Result<Option<PlanResult>, ExportError> {
+    let Some(plan) = plan else { return Ok(None) };
+    match mission.vehicle {
+        Some(v) => super::fleet::sortie_result(plan, v, mission.sortie.unwrap_or(1)).map(Some),
+        None if plan.fleet.is_some() && matches!(format, Format::Qgc | Format::Wpl | Format::Kml) => {
+            Err(ExportError::NoSortie(
+                "a fleet plan's mission files are per sortie: add vehicle= and sortie=, or ask for format=zip".into(),
+            ))
+        }
+        None => Ok(None),
+    }
 }
 
 /// `value` as JSON, polling `control` every [`POLL_EVERY`] KiB written.

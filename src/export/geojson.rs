@@ -23,6 +23,10 @@ pub enum ExportError {
     /// The request's control was cancelled while writing (time limit, client gone).
     #[error("writing the result was cancelled")]
     Cancelled,
+    /// A fleet plan's sortie asked for that it does not have, or mission files of a
+    /// fleet plan without the sortie.
+    #[error("{0}")]
+    NoSortie(String),
 }
 
 /// A plan as a FeatureCollection: the area (Polygon), the zigzag (LineString) and
@@ -75,6 +79,7 @@ pub fn plan_geojson_with(
     if let Some(s) = &r.survey {
         features.extend(super::triggers::photo_features(origin, s, footprints));
     }
+    features.extend(super::fleet::fleet_features(origin, r));
     Ok(collection(features, summary))
 }
 

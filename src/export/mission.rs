@@ -97,6 +97,10 @@ pub struct MissionOptions {
     /// QGC `.plan`: the survey as QGroundControl's editable Survey item
     /// (`?survey=true`), its items fm2cover's own.
     pub survey: bool,
+    /// A fleet plan's vehicle (1-based, `?vehicle=`): its sortie's mission file.
+    pub vehicle: Option<usize>,
+    /// The vehicle's sortie (1-based, `?sortie=`, default 1).
+    pub sortie: Option<usize>,
 }
 
 impl Default for MissionOptions {
@@ -110,6 +114,8 @@ impl Default for MissionOptions {
             acceptance_radius_m: 0.0,
             footprints: false,
             survey: false,
+            vehicle: None,
+            sortie: None,
         }
     }
 }

@@ -68,8 +68,26 @@ pub fn search(
     control: &Control,
 ) -> Result<AngleSearch, PlanError> {
     let d = p.band_spacing_m;
+    // With a home the objective is the whole mission: the flown Ct plus both transit
+    // legs, estimated in the plane (docs/DECISIONS.md, "Home, take-off and return").
+    let home = p.home;
+    let ct = |a: f64| match home {
+        None => coverage::cost(polygon, a, d),
+        Some(h) => coverage::mission_estimate(polygon, a, d, h),
+    };
+    search_with(polygon, p, ct, control)
+}
+
+/// [`search`] on another objective of α (a fleet's longest mission): DE, then the
+/// scan on Ct's breakpoints and grid, the lower of the two reported.
+pub fn search_with(
+    polygon: &[[f64; 2]],
+    p: &Params,
+    ct: impl Fn(f64) -> f64 + Sync,
+    control: &Control,
+) -> Result<AngleSearch, PlanError> {
+    let d = p.band_spacing_m;
     let [lo, hi] = p.angle_range_deg;
-    // A full turn is periodic; a partial range (the paper's [1°, 89°]) has walls.
     let periodic = hi - lo >= 360.0;
     let bounds = Bounds {
         lo: vec![lo],
@@ -80,13 +98,7 @@ pub fn search(
             Boundary::Midpoint
         },
     };
-    // With a home the objective is the whole mission: the flown Ct plus both transit
-    // legs, estimated in the plane (docs/DECISIONS.md, "Home, take-off and return").
-    let home = p.home;
-    let ct = |a: f64| match home {
-        None => coverage::cost(polygon, a, d),
-        Some(h) => coverage::mission_estimate(polygon, a, d, h),
-    };
+    let ct = &ct;
     let t = Instant::now();
     let outcome = optimize::minimize(|x: &[f64]| ct(x[0]), &bounds, &p.de, control)?;
     let de_ms = elapsed_ms(t);

@@ -3,6 +3,7 @@
 
 pub mod angle;
 mod error;
+pub mod fleet;
 pub mod mission_fit;
 pub mod photos;
 mod result;
@@ -17,6 +18,8 @@ use crate::fm2::{self, Fm2Settings, Fm2Timings};
 use crate::request::{InvalidRequest, Limits, Mission, Params, PlanRequest};
 
 pub use error::{Infeasible, PlanError};
+/// The schema mirrors of the result's export types.
+pub(crate) use result::schema as result_schema;
 pub use result::{
     adherence, grid_report, CostAngle, CoverageReport, DeReport, FlightLevelReport, GridReport,
     OptimumReport, OptimumSource, PlanResult, Timings, ZigzagResult,
@@ -98,10 +101,30 @@ pub fn plan(
     limits: &Limits,
     control: &Control,
 ) -> Result<PlanResult, PlanError> {
+    if let Some(fleet) = &mission.fleet {
+        return fleet::plan_fleet(mission, fleet, limits, control);
+    }
     let t0 = Instant::now();
     let zz = best_zigzag(mission, control)?;
-    let p = &mission.params;
-    let map = &mission.map;
+    plan_along(
+        (&mission.map, &mission.area, &mission.params),
+        zz,
+        limits,
+        control,
+        t0,
+    )
+}
+
+/// The plan of a mission along a zigzag chosen already (`zz`: its polyline, bands,
+/// flight order and estimate): FM², the legs with `params.home`, the waypoints and
+/// the metrics. `t0` is when the plan began, for `timings_ms.total`.
+pub(crate) fn plan_along(
+    (map, area, p): (&crate::terrain::Map, &crate::request::AreaPolygon, &Params),
+    zz: ZigzagResult,
+    limits: &Limits,
+    control: &Control,
+    t0: Instant,
+) -> Result<PlanResult, PlanError> {
     let settings = fm2_settings(p, limits);
     let t = Instant::now();
     let path = fm2::plan_path(map, &zz.zigzag, &settings, control)?;
@@ -125,7 +148,7 @@ pub fn plan(
     let survey = match &p.survey {
         Some(s) => Some(survey::survey_report(
             map,
-            mission.area.vertices(),
+            area.vertices(),
             &path.points,
             &zz.bands,
             s,
@@ -149,12 +172,8 @@ pub fn plan(
         })?
     };
     let xy: Vec<[f64; 2]> = path.points.iter().map(|p| [p[0], p[1]]).collect();
-    let (area_m2, covered_fraction) = coverage::footprint_coverage(
-        mission.area.vertices(),
-        &xy,
-        p.band_spacing_m / 2.0,
-        control,
-    )?;
+    let (area_m2, covered_fraction) =
+        coverage::footprint_coverage(area.vertices(), &xy, p.band_spacing_m / 2.0, control)?;
     let path_length_m = crate::geometry::length3(&path.points);
     let metrics = elapsed_ms(t);
     let mission_length_m = transit.as_ref().map(|t| t.out_m + path_length_m + t.back_m);
@@ -202,6 +221,7 @@ pub fn plan(
             total: elapsed_ms(t0),
         },
         survey,
+        fleet: None,
     })
 }
 

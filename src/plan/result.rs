@@ -1,6 +1,6 @@
 //! What a plan answers: the result bodies and the reports they are made of.
 
-mod schema;
+pub(crate) mod schema;
 
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
@@ -264,6 +264,10 @@ pub struct PlanResult {
     /// coverage they achieve.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub survey: Option<super::survey::SurveyReport>,
+    /// With a fleet: the vehicles, each with its share of the bands and its sorties;
+    /// `path` and `waypoints` then join the vehicles' survey paths in band order.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fleet: Option<super::fleet::FleetReport>,
 }
 
 impl Timings {
