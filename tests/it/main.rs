@@ -11,6 +11,7 @@ mod dem;
 mod dockerfile;
 mod exports;
 mod fixtures;
+mod fleet;
 mod fuzz;
 mod home;
 mod hostile;
