@@ -324,3 +324,73 @@ fn the_readme_home_mission_command_plans_what_it_shows() {
         );
     }
 }
+
+#[test]
+fn the_readme_fleet_command_plans_what_it_shows() {
+    let readme = readme();
+    let heading = "## Fleets and batteries";
+    let found = commands(&readme, heading);
+    let [command] = found.as_slice() else {
+        panic!("expected one command, found {found:?}");
+    };
+    assert!(command.contains("examples/paper_fleet.json"), "{command}");
+    let out = Command::new("sh")
+        .args(["-c", &with_built_binary(command)])
+        .current_dir(root())
+        .stderr(Stdio::null())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "`{command}`: {}", out.status);
+    let result: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let shown = section(&readme, heading);
+    let f = &result["fleet"];
+    let mut figures = vec![
+        ("alpha_deg", &result["alpha_deg"]),
+        ("longest_estimate_s", &f["longest_estimate_s"]),
+        ("lower_bound_s", &f["lower_bound_s"]),
+        ("bound_ratio", &f["bound_ratio"]),
+        ("longest_mission_s", &f["longest_mission_s"]),
+        ("distance_m", &f["closest_approach"]["distance_m"]),
+    ];
+    for v in f["vehicles"].as_array().unwrap() {
+        figures.push(("mission_m", &v["mission_m"]));
+        figures.push(("start_offset_s", &v["start_offset_s"]));
+        let b = &v["bands"];
+        let bands = format!("\"bands\": [{}, {}]", b[0], b[1]);
+        assert!(shown.contains(&bands), "the README shows {bands}");
+    }
+    // serde_json reads floats to within an ulp: the README's figures are compared
+    // to 1e-12 relative.
+    let numbers = |name: &str| -> Vec<f64> {
+        let key = format!("\"{name}\": ");
+        shown
+            .match_indices(&key)
+            .filter_map(|(i, _)| {
+                let rest = &shown[i + key.len()..];
+                let end = rest
+                    .find(|c: char| !(c.is_ascii_digit() || ".-e".contains(c)))
+                    .unwrap_or(rest.len());
+                rest[..end].parse().ok()
+            })
+            .collect()
+    };
+    for (name, v) in figures {
+        let v = v.as_f64().unwrap();
+        assert!(
+            numbers(name)
+                .iter()
+                .any(|x| (x - v).abs() <= 1e-12 * v.abs().max(1.0)),
+            "the README shows {name} {v}"
+        );
+    }
+    // Every sortie within the battery less the reserve.
+    for v in f["vehicles"].as_array().unwrap() {
+        for s in v["sorties"].as_array().unwrap() {
+            assert!(
+                s["length_m"].as_f64().unwrap() <= 1200.0,
+                "{}",
+                s["length_m"]
+            );
+        }
+    }
+}
