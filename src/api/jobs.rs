@@ -234,7 +234,7 @@ pub async fn job_status(
     get, path = "/v1/jobs/{id}/result", tag = "jobs",
     params(
         ("id" = Uuid, Path, description = "The job's id"),
-        ("format" = Option<String>, Query, description = "json (default), geojson, qgc, wpl or kml; overrides Accept"), ("altitude_frame" = Option<String>, Query, description = "mission files: absolute (AMSL, default) or relative (to home)"), ("firmware" = Option<String>, Query, description = "mission files: px4 (default), ardupilot or generic"),
+        ("format" = Option<String>, Query, description = "json (default), geojson, qgc, wpl, kml or zip (a fleet plan's mission files); overrides Accept"), ("vehicle" = Option<usize>, Query, description = "a fleet plan's vehicle (1-based): its sortie's mission file"), ("sortie" = Option<usize>, Query, description = "with vehicle: the sortie (1-based, default 1)"), ("altitude_frame" = Option<String>, Query, description = "mission files: absolute (AMSL, default) or relative (to home)"), ("firmware" = Option<String>, Query, description = "mission files: px4 (default), ardupilot or generic"),
     ),
     responses(
         (status = 200, description = "The result", content(
