@@ -62,43 +62,51 @@ pub fn sortie_result(
     })
 }
 
-/// Every sortie's `.plan`, WPL and KML in one zip: `vehicle1/sortie1.plan`, ….
+/// Every sortie's `.plan`, WPL and KML in one zip: `vehicle1/sortie1.plan`, …; a
+/// plan without a fleet as `fm2cover.plan`, `fm2cover.waypoints`, `fm2cover.kml`.
 pub fn zip(
     r: &PlanResult,
     mission: &MissionOptions,
     control: &Control,
 ) -> Result<Vec<u8>, ExportError> {
-    let f = r
-        .fleet
-        .as_ref()
-        .ok_or_else(|| ExportError::NoSortie("format=zip needs a plan made with a fleet".into()))?;
+    let mut plans: Vec<(String, PlanResult)> = Vec::new();
+    match &r.fleet {
+        Some(f) => {
+            for (i, v) in f.vehicles.iter().enumerate() {
+                for j in 0..v.sorties.len() {
+                    let name = format!("vehicle{}/sortie{}", i + 1, j + 1);
+                    plans.push((name, sortie_result(r, i + 1, j + 1)?));
+                }
+            }
+        }
+        None => plans.push(("fm2cover".into(), r.clone())),
+    }
+    let failed = |e: &dyn std::fmt::Display| ExportError::NoSortie(format!("writing the zip: {e}"));
+    let mission = &MissionOptions {
+        vehicle: None,
+        sortie: None,
+        ..*mission
+    };
     let mut out = ::zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
     let options = ::zip::write::SimpleFileOptions::default()
         .compression_method(::zip::CompressionMethod::Deflated);
-    for (i, v) in f.vehicles.iter().enumerate() {
-        for j in 0..v.sorties.len() {
-            let one = sortie_result(r, i + 1, j + 1)?;
-            for (format, ext) in [
-                (Format::Qgc, "plan"),
-                (Format::Wpl, "waypoints"),
-                (Format::Kml, "kml"),
-            ] {
-                let bytes = match render(&one, format, mission, Layout::Pretty, control) {
-                    Ok(x) => x.bytes,
-                    Err(super::format::RenderError::Export(e)) => return Err(e),
-                    Err(e) => return Err(ExportError::NoSortie(e.to_string())),
-                };
-                let name = format!("vehicle{}/sortie{}.{ext}", i + 1, j + 1);
-                out.start_file(name, options)
-                    .and_then(|()| out.write_all(&bytes).map_err(Into::into))
-                    .map_err(|e| ExportError::NoSortie(format!("writing the zip: {e}")))?;
-            }
+    for (name, one) in &plans {
+        for (format, ext) in [
+            (Format::Qgc, "plan"),
+            (Format::Wpl, "waypoints"),
+            (Format::Kml, "kml"),
+        ] {
+            let bytes = match render(one, format, mission, Layout::Pretty, control) {
+                Ok(x) => x.bytes,
+                Err(super::format::RenderError::Export(e)) => return Err(e),
+                Err(e) => return Err(failed(&e)),
+            };
+            out.start_file(format!("{name}.{ext}"), options)
+                .map_err(|e| failed(&e))?;
+            out.write_all(&bytes).map_err(|e| failed(&e))?;
         }
     }
-    let cursor = out
-        .finish()
-        .map_err(|e| ExportError::NoSortie(format!("writing the zip: {e}")))?;
-    Ok(cursor.into_inner())
+    Ok(out.finish().map_err(|e| failed(&e))?.into_inner())
 }
 
 /// Each vehicle's home (role `fleet_home`) and each sortie's whole flight, legs

@@ -459,7 +459,7 @@
     ].concat(r.transit ? [
       ['Transit out / back', `${fmt(r.transit.out_m, 1)} / ${fmt(r.transit.back_m, 1)} m`],
       ['Mission length', `${fmt(r.mission_length_m, 1)} m`],
-    ] : [])));
+    ] : []).concat(fleetRows(r.fleet))));
     for (const row of document.querySelectorAll('#de-table tbody tr')) {
       const stat = r.de[row.dataset.row];
       for (const td of row.querySelectorAll('td')) {
@@ -473,6 +473,39 @@
       + (r.transit ? ' With a home, the costs are of the whole mission: Ct plus both transit legs in the plane.' : '');
     setDownloads(r);
     draw();
+  }
+
+  /** A fleet's split and each vehicle's timeline: its bands, then each sortie's
+   * take-off and landing (s after the fleet's start), in its colour. */
+  const FLEET = ['#1f77b4', '#d62728', '#2ca02c', '#ff7f0e', '#9467bd', '#8c564b', '#e377c2', '#17becf'];
+  function fleetRows(f) {
+    if (!f) return [];
+    const rows = [
+      ['Longest mission / bound', `${fmt(f.longest_estimate_s, 0)} / ${fmt(f.lower_bound_s, 0)} s (× ${fmt(f.bound_ratio, 3)})`],
+    ];
+    if (f.closest_approach) rows.push(['Closest approach', `${fmt(f.closest_approach.distance_m, 1)} m`]);
+    f.vehicles.forEach((v, i) => {
+      const spans = v.sorties.map((s) => `${fmt(s.start_s, 0)}–${fmt(s.start_s + s.time_s, 0)}`).join(', ');
+      rows.push([`Vehicle ${i + 1} (bands ${v.bands[0]}–${v.bands[1]})`, `${v.sorties.length} sorties, s: ${spans}`]);
+    });
+    return rows;
+  }
+
+  /** A fleet's sorties, legs included, each in its vehicle's colour; homes as dots. */
+  function drawFleet(ctx, f) {
+    f.vehicles.forEach((v, i) => {
+      const colour = FLEET[i % FLEET.length];
+      for (const s of v.sorties) {
+        polyline(ctx, s.transit.out.concat(s.path, s.transit.back), false);
+        ctx.setLineDash([]);
+        ctx.strokeStyle = colour;
+        ctx.lineWidth = 2.2;
+        ctx.stroke();
+      }
+      const [hx, hy] = toScreen(v.home);
+      ctx.fillStyle = colour; ctx.strokeStyle = '#111'; ctx.lineWidth = 2;
+      ctx.beginPath(); ctx.arc(hx, hy, 6, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
+    });
   }
 
   /** The survey's camera, GSD, overlaps and photos in the side panel. */
@@ -734,6 +767,7 @@
   function drawTransit() {
     const ctx = context('map-transit');
     const r = state.result;
+    if (r && !state.stale && r.fleet) drawFleet(ctx, r.fleet);
     const t = r && !state.stale && r.transit;
     if (!t) return;
     ctx.lineJoin = 'round';
