@@ -21,6 +21,7 @@ RUN mkdir -p src benches \
  && echo 'fn main() {}' > src/main.rs \
  && touch src/lib.rs \
  && echo 'fn main() {}' > benches/planner.rs \
+ && echo 'fn main() {}' > benches/fleet.rs \
  && cargo build --release --locked --bin fm2cover \
  && rm -rf src
 
