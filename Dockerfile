@@ -22,6 +22,7 @@ RUN mkdir -p src benches \
  && touch src/lib.rs \
  && echo 'fn main() {}' > benches/planner.rs \
  && echo 'fn main() {}' > benches/detour.rs \
+ && echo 'fn main() {}' > benches/fleet.rs \
  && cargo build --release --locked --bin fm2cover \
  && rm -rf src
 

@@ -59,6 +59,9 @@ pub fn paper() -> PlanRequest {
             ..ParamsSpec::default()
         },
         no_fly: Vec::new(),
+        fleet: None,
+        reserve_fraction: None,
+        min_separation_m: None,
     }
 }
 

@@ -195,6 +195,9 @@ fn mission<'h>(
         area: req.area.clone(),
         params: req.params.clone(),
         no_fly: Vec::new(),
+        fleet: None,
+        reserve_fraction: None,
+        min_separation_m: None,
     };
     match base.parse(limits) {
         Ok(mission) => Some(Cow::Owned(mission)),

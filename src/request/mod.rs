@@ -7,6 +7,7 @@
 
 mod area;
 pub mod camera;
+pub mod fleet;
 mod home;
 pub mod limits;
 mod map;
@@ -87,6 +88,8 @@ pub struct Mission {
     pub params: Params,
     /// Zones never entered at any height, in the request's order (`no_fly`).
     pub no_fly: Vec<NoFlyZone>,
+    /// The vehicles sharing the area, when the request has a fleet.
+    pub fleet: Option<fleet::Fleet>,
 }
 
 impl PlanRequest {
@@ -117,6 +120,13 @@ impl PlanRequest {
         if let (Some(map), Some(area)) = (&map, &area) {
             self.check_fit(map, area, params.as_ref(), &mut errors);
         }
+        let fleet = fleet::parse_fleet(
+            self,
+            map.as_ref(),
+            area.as_ref(),
+            params.as_ref(),
+            &mut errors,
+        );
         survey::repoint(&mut errors, &self.params);
         let no_fly = self.parse_no_fly(
             map.as_ref(),
@@ -125,6 +135,16 @@ impl PlanRequest {
             limits,
             &mut errors,
         );
+        if let (Some(zones), Some(fleet)) = (&no_fly, &fleet) {
+            for v in &fleet.vehicles {
+                if let Some(n) = zones.iter().position(|z| z.contains(v.home)) {
+                    errors.push(FieldError::new(
+                        format!("{}/home", v.pointer),
+                        format!("the home lies in no-fly zone {n} (with its margin)"),
+                    ));
+                }
+            }
+        }
         match (map, area, params, no_fly) {
             (Some(map), Some(area), Some(params), Some(no_fly)) if errors.is_empty() => {
                 Ok(Mission {
@@ -132,6 +152,7 @@ impl PlanRequest {
                     area,
                     params,
                     no_fly,
+                    fleet,
                 })
             }
             _ => Err(InvalidRequest(errors)),

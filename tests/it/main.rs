@@ -12,6 +12,7 @@ mod detour;
 mod dockerfile;
 mod exports;
 mod fixtures;
+mod fleet;
 mod fuzz;
 mod home;
 mod hostile;

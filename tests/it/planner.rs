@@ -34,6 +34,9 @@ fn flat_request() -> PlanRequest {
             ..ParamsSpec::default()
         },
         no_fly: Vec::new(),
+        fleet: None,
+        reserve_fraction: None,
+        min_separation_m: None,
     }
 }
 

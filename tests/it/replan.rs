@@ -313,6 +313,9 @@ fn a_held_job_replans_to_the_same_path_without_parsing_the_map_again() {
             area: req.area.clone(),
             params: req.params.clone(),
             no_fly: Vec::new(),
+            fleet: None,
+            reserve_fraction: None,
+            min_separation_m: None,
         };
         let mut map = base.parse(&limits).unwrap().map;
         for o in &obstacles {
