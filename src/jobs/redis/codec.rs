@@ -16,8 +16,8 @@ use crate::jobs::job::{Failure, JobSnapshot, JobStatus, Progress};
 use crate::plan::PlanError;
 use crate::request::{FieldError, InvalidRequest};
 
-/// `value` as JSON, deflated (fast level: the results are mostly numbers, and
-/// the fast level already takes them to about a quarter).
+/// `value` as JSON, deflated at the fast level (the results are mostly floats
+/// with many digits: about half their size at any level, so the fastest).
 pub fn pack<T: Serialize>(value: &T) -> Result<Vec<u8>, String> {
     let json = serde_json::to_vec(value).map_err(|e| format!("encoding: {e}"))?;
     let mut out = DeflateEncoder::new(Vec::with_capacity(json.len() / 3), Compression::fast());
