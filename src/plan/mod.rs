@@ -346,6 +346,7 @@ mod tests {
         let mission = Mission {
             map,
             area,
+            holes: Vec::new(),
             params,
             no_fly: Vec::new(),
         };

@@ -165,32 +165,13 @@ fn geojson_ring(
             "a GeoJSON area (lon/lat) needs map.origin",
         ));
     };
-    let [ring] = rings else {
+    let Some(ring) = rings.first() else {
         return Err(FieldError::new(
             "/area/coordinates",
-            format!(
-                "exactly one ring (the exterior) is supported, got {}",
-                rings.len()
-            ),
+            "a Polygon needs its exterior ring",
         ));
     };
-    ring.iter()
-        .enumerate()
-        .map(|(n, pos)| {
-            let ok = pos.len() >= 2
-                && pos.iter().all(|v| v.is_finite())
-                && pos[0].abs() <= 180.0
-                && pos[1].abs() <= 90.0;
-            if ok {
-                Ok(origin.to_local(pos[0], pos[1]))
-            } else {
-                Err(FieldError::new(
-                    format!("/area/coordinates/0/{n}"),
-                    "a position is [lon, lat] with lon in ±180 and lat in ±90",
-                ))
-            }
-        })
-        .collect()
+    super::no_fly::lonlat_ring(ring, origin, "/area/coordinates/0")
 }
 
 /// The pointer of the area's vertex `n`, as the request gave it.

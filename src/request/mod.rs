@@ -7,6 +7,7 @@
 
 mod area;
 pub mod camera;
+mod holes;
 mod home;
 pub mod limits;
 mod map;
@@ -85,6 +86,8 @@ pub struct Mission {
     pub area: AreaPolygon,
     /// The settings.
     pub params: Params,
+    /// Parts of the area not to cover (they may be flown over), inside it.
+    pub holes: Vec<AreaPolygon>,
     /// Zones never entered at any height, in the request's order (`no_fly`).
     pub no_fly: Vec<NoFlyZone>,
 }
@@ -113,6 +116,13 @@ impl PlanRequest {
             limits.max_vertices,
             &mut errors,
         );
+        let holes = holes::parse_holes(
+            &self.area,
+            area.as_ref(),
+            origin.as_ref(),
+            limits.max_vertices,
+            &mut errors,
+        );
         let params = params::parse_params(&self.params, map.as_ref(), limits, &mut errors);
         if let (Some(map), Some(area)) = (&map, &area) {
             self.check_fit(map, area, params.as_ref(), &mut errors);
@@ -125,11 +135,14 @@ impl PlanRequest {
             limits,
             &mut errors,
         );
-        match (map, area, params, no_fly) {
-            (Some(map), Some(area), Some(params), Some(no_fly)) if errors.is_empty() => {
+        match (map, area, params, no_fly, holes) {
+            (Some(map), Some(area), Some(params), Some(no_fly), Some(holes))
+                if errors.is_empty() =>
+            {
                 Ok(Mission {
                     map,
                     area,
+                    holes,
                     params,
                     no_fly,
                 })

@@ -493,7 +493,10 @@ mod tests {
         );
         assert!(errors[0].message.contains("intersects itself"));
         // A flat ring doubles back on itself: refused as self-intersecting.
-        assert!(errors[3].message.contains("intersects itself"), "{errors:?}");
+        assert!(
+            errors[3].message.contains("intersects itself"),
+            "{errors:?}"
+        );
         let many = vec![NoFlySpec::default(); MAX_RINGS + 1];
         let mut errors = Vec::new();
         assert!(parse_no_fly(&many, None, "/no_fly", 1.0, 100, &mut errors).is_none());

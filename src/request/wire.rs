@@ -116,9 +116,13 @@ pub struct AreaSpec {
     /// `"Polygon"` for a GeoJSON geometry.
     #[serde(default, rename = "type", skip_serializing_if = "Option::is_none")]
     pub kind: Option<String>,
-    /// GeoJSON rings of [lon, lat]; only the exterior ring is allowed.
+    /// GeoJSON rings of [lon, lat]: the exterior ring, then holes (parts not to cover).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub coordinates: Option<Vec<Vec<Vec<f64>>>>,
+    /// With `polygon`: rings [[x, y], …] in metres inside it, parts not to cover
+    /// (they may be flown over). They may touch the outer ring and each other, not cross.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub holes: Option<Vec<Vec<[f64; 2]>>>,
 }
 
 /// Planner settings (all optional).
