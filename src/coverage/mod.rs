@@ -1,6 +1,7 @@
 //! Zigzag bands for one angle, the cost Ct(α), and coverage metrics.
 
 pub mod breaks;
+pub mod cells;
 pub mod clip;
 pub mod ends;
 pub mod footprint;

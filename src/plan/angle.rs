@@ -68,6 +68,26 @@ pub fn search(
     control: &Control,
 ) -> Result<AngleSearch, PlanError> {
     let d = p.band_spacing_m;
+    // With a home the objective is the whole mission: the flown Ct plus both transit
+    // legs, estimated in the plane (docs/DECISIONS.md, "Home, take-off and return").
+    let home = p.home;
+    let ct = |a: f64| match home {
+        None => coverage::cost(polygon, a, d),
+        Some(h) => coverage::mission_estimate(polygon, a, d, h),
+    };
+    let breaks = coverage::breakpoints(polygon, d);
+    search_with(ct, &breaks, scan_budget(polygon.len()), p, control)
+}
+
+/// [`search`] on any objective of α: DE, then the scan over `p.angle_range_deg`
+/// with `breaks` among its sample points and at most `budget` evaluations.
+pub fn search_with<F: Fn(f64) -> f64 + Sync>(
+    ct: F,
+    breaks: &[f64],
+    budget: usize,
+    p: &Params,
+    control: &Control,
+) -> Result<AngleSearch, PlanError> {
     let [lo, hi] = p.angle_range_deg;
     // A full turn is periodic; a partial range (the paper's [1°, 89°]) has walls.
     let periodic = hi - lo >= 360.0;
@@ -80,13 +100,6 @@ pub fn search(
             Boundary::Midpoint
         },
     };
-    // With a home the objective is the whole mission: the flown Ct plus both transit
-    // legs, estimated in the plane (docs/DECISIONS.md, "Home, take-off and return").
-    let home = p.home;
-    let ct = |a: f64| match home {
-        None => coverage::cost(polygon, a, d),
-        Some(h) => coverage::mission_estimate(polygon, a, d, h),
-    };
     let t = Instant::now();
     let outcome = optimize::minimize(|x: &[f64]| ct(x[0]), &bounds, &p.de, control)?;
     let de_ms = elapsed_ms(t);
@@ -94,9 +107,7 @@ pub fn search(
 
     let t = Instant::now();
     let interval = Interval { lo, hi, periodic };
-    let breaks = coverage::breakpoints(polygon, d);
-    let budget = scan_budget(polygon.len());
-    let scan = optimize::minimize_scan_within(ct, &interval, &breaks, &SCAN, budget, control)?;
+    let scan = optimize::minimize_scan_within(&ct, &interval, breaks, &SCAN, budget, control)?;
     let de_best = outcome.best.cost;
     let (best, found_by, evaluations) = if scan.cost <= de_best {
         (scan, OptimumSource::Scan, scan.evaluations)

@@ -3,6 +3,7 @@
 
 pub mod angle;
 mod error;
+pub mod exclusions;
 pub mod mission_fit;
 pub mod photos;
 mod result;
@@ -99,12 +100,22 @@ pub fn plan(
     control: &Control,
 ) -> Result<PlanResult, PlanError> {
     let t0 = Instant::now();
-    let zz = best_zigzag(mission, control)?;
+    let ex = exclusions::prepare(mission);
+    let (zz, cell_plan) = match &ex {
+        Some(ex) => {
+            let (zz, cells) = exclusions::best_zigzag(mission, ex, control)?;
+            (zz, Some(cells))
+        }
+        None => (best_zigzag(mission, control)?, None),
+    };
     let p = &mission.params;
-    let map = &mission.map;
+    let map = ex.as_ref().map_or(&mission.map, |e| &e.blocked);
     let settings = fm2_settings(p, limits);
     let t = Instant::now();
-    let path = fm2::plan_path(map, &zz.zigzag, &settings, control)?;
+    let path = match &cell_plan {
+        Some(cells) => exclusions::plan_path(map, cells, &settings, control)?,
+        None => fm2::plan_path(map, &zz.zigzag, &settings, control)?,
+    };
     let fm2_ms = elapsed_ms(t);
 
     // The legs first: their items count against `params.max_mission_items`.
@@ -149,12 +160,31 @@ pub fn plan(
         })?
     };
     let xy: Vec<[f64; 2]> = path.points.iter().map(|p| [p[0], p[1]]).collect();
+    let exclusions = match (&ex, cell_plan) {
+        (Some(ex), Some(cells)) => {
+            let flat = |l: &[[f64; 3]]| l.iter().map(|p| [p[0], p[1]]).collect::<Vec<_>>();
+            let mut lines = vec![xy.clone(), flat(&waypoints.points)];
+            if let Some(t) = &transit {
+                lines.extend(
+                    [&t.out, &t.back, &t.out_waypoints, &t.back_waypoints].map(|l| flat(l)),
+                );
+            }
+            Some(exclusions::report(mission, ex, cells, &lines)?)
+        }
+        _ => None,
+    };
     let (area_m2, covered_fraction) = coverage::footprint_coverage(
         mission.area.vertices(),
         &xy,
         p.band_spacing_m / 2.0,
         control,
     )?;
+    let (area_m2, covered_fraction) = match &exclusions {
+        Some(e) if e.area_to_cover_m2 > 0.0 => {
+            (e.area_to_cover_m2, e.covered_m2 / e.area_to_cover_m2)
+        }
+        _ => (area_m2, covered_fraction),
+    };
     let path_length_m = crate::geometry::length3(&path.points);
     let metrics = elapsed_ms(t);
     let mission_length_m = transit.as_ref().map(|t| t.out_m + path_length_m + t.back_m);
@@ -202,6 +232,7 @@ pub fn plan(
             total: elapsed_ms(t0),
         },
         survey,
+        exclusions,
     })
 }
 

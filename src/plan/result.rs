@@ -264,6 +264,10 @@ pub struct PlanResult {
     /// coverage they achieve.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub survey: Option<super::survey::SurveyReport>,
+    /// With holes or no-fly zones: what was covered and left out, the cells and the
+    /// connections between them, and the check against the zones.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exclusions: Option<super::exclusions::ExclusionReport>,
 }
 
 impl Timings {

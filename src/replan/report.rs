@@ -148,6 +148,7 @@ pub(super) fn build(
                 total: ms(clock.start),
             },
             survey: None,
+            exclusions: None,
         },
         changes,
     })

@@ -3,7 +3,9 @@
 //! outer one; holes may touch the outer ring and each other but not cross them, and
 //! together they must leave something to cover.
 
-use geo::{Area, BooleanOps, Intersects, LineString, MultiPolygon, Polygon, Relate};
+use geo::{Area, BooleanOps, Intersects, MultiPolygon, Polygon, Relate};
+
+use crate::coverage::cells::geo_polygon;
 
 use crate::terrain::GeoOrigin;
 
@@ -11,14 +13,6 @@ use super::area::AreaPolygon;
 use super::limits::MAX_RINGS;
 use super::wire::AreaSpec;
 use super::FieldError;
-
-/// A ring as a `geo` polygon without holes.
-pub(crate) fn geo_polygon(ring: &[[f64; 2]]) -> Polygon {
-    Polygon::new(
-        LineString::from(ring.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>()),
-        vec![],
-    )
-}
 
 /// The pointer of hole `n` as the request gave it.
 fn hole_pointer(spec: &AreaSpec, n: usize) -> String {
@@ -33,10 +27,7 @@ fn hole_pointer(spec: &AreaSpec, n: usize) -> String {
 type PointedRing = (String, Vec<[f64; 2]>);
 
 /// The holes' rings in the local frame, unchecked, or the error of their form.
-fn hole_rings(
-    spec: &AreaSpec,
-    origin: Option<&GeoOrigin>,
-) -> Result<Vec<PointedRing>, FieldError> {
+fn hole_rings(spec: &AreaSpec, origin: Option<&GeoOrigin>) -> Result<Vec<PointedRing>, FieldError> {
     match (&spec.holes, &spec.coordinates) {
         (Some(_), Some(_)) => Err(FieldError::new(
             "/area/holes",

@@ -9,6 +9,7 @@ mod corpus;
 mod de_sweep;
 mod dem;
 mod dockerfile;
+mod exclusions;
 mod exports;
 mod fixtures;
 mod fuzz;
