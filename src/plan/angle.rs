@@ -75,19 +75,21 @@ pub fn search(
         None => coverage::cost(polygon, a, d),
         Some(h) => coverage::mission_estimate(polygon, a, d, h),
     };
-    search_with(polygon, p, ct, control)
+    let breaks = coverage::breakpoints(polygon, d);
+    search_with(ct, &breaks, scan_budget(polygon.len()), p, control)
 }
 
-/// [`search`] on another objective of α (a fleet's longest mission): DE, then the
-/// scan on Ct's breakpoints and grid, the lower of the two reported.
-pub fn search_with(
-    polygon: &[[f64; 2]],
+/// [`search`] on any objective of α: DE, then the scan over `p.angle_range_deg`
+/// with `breaks` among its sample points and at most `budget` evaluations.
+pub fn search_with<F: Fn(f64) -> f64 + Sync>(
+    ct: F,
+    breaks: &[f64],
+    budget: usize,
     p: &Params,
-    ct: impl Fn(f64) -> f64 + Sync,
     control: &Control,
 ) -> Result<AngleSearch, PlanError> {
-    let d = p.band_spacing_m;
     let [lo, hi] = p.angle_range_deg;
+    // A full turn is periodic; a partial range (the paper's [1°, 89°]) has walls.
     let periodic = hi - lo >= 360.0;
     let bounds = Bounds {
         lo: vec![lo],
@@ -98,7 +100,6 @@ pub fn search_with(
             Boundary::Midpoint
         },
     };
-    let ct = &ct;
     let t = Instant::now();
     let outcome = optimize::minimize(|x: &[f64]| ct(x[0]), &bounds, &p.de, control)?;
     let de_ms = elapsed_ms(t);
@@ -106,9 +107,7 @@ pub fn search_with(
 
     let t = Instant::now();
     let interval = Interval { lo, hi, periodic };
-    let breaks = coverage::breakpoints(polygon, d);
-    let budget = scan_budget(polygon.len());
-    let scan = optimize::minimize_scan_within(ct, &interval, &breaks, &SCAN, budget, control)?;
+    let scan = optimize::minimize_scan_within(&ct, &interval, breaks, &SCAN, budget, control)?;
     let de_best = outcome.best.cost;
     let (best, found_by, evaluations) = if scan.cost <= de_best {
         (scan, OptimumSource::Scan, scan.evaluations)

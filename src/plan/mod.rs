@@ -3,6 +3,7 @@
 
 pub mod angle;
 mod error;
+pub mod exclusions;
 pub mod fleet;
 pub mod mission_fit;
 pub mod photos;
@@ -105,29 +106,45 @@ pub fn plan(
         return fleet::plan_fleet(mission, fleet, limits, control);
     }
     let t0 = Instant::now();
-    let zz = best_zigzag(mission, control)?;
-    plan_along(
-        (&mission.map, &mission.area, &mission.params),
-        zz,
-        limits,
-        control,
-        t0,
-    )
+    let ex = exclusions::prepare(mission);
+    let (zz, excluded) = match &ex {
+        Some(ex) => {
+            let (zz, cells) = exclusions::best_zigzag(mission, ex, control)?;
+            (zz, Some((mission, ex, cells)))
+        }
+        None => (best_zigzag(mission, control)?, None),
+    };
+    let map = ex.as_ref().map_or(&mission.map, |e| &e.blocked);
+    let along = (map, &mission.area, &mission.params);
+    plan_along(along, zz, excluded, limits, control, t0)
 }
+
+/// Holes and no-fly zones as [`plan`] met them: the mission, its exclusions and the
+/// cells chosen with the zigzag.
+pub(crate) type Excluded<'a> = (
+    &'a Mission,
+    &'a exclusions::Exclusions,
+    exclusions::CellPlan,
+);
 
 /// The plan of a mission along a zigzag chosen already (`zz`: its polyline, bands,
 /// flight order and estimate): FM², the legs with `params.home`, the waypoints and
-/// the metrics. `t0` is when the plan began, for `timings_ms.total`.
+/// the metrics. With `excluded`, the cells are flown and the path checked against
+/// the zones. `t0` is when the plan began, for `timings_ms.total`.
 pub(crate) fn plan_along(
     (map, area, p): (&crate::terrain::Map, &crate::request::AreaPolygon, &Params),
     zz: ZigzagResult,
+    excluded: Option<Excluded<'_>>,
     limits: &Limits,
     control: &Control,
     t0: Instant,
 ) -> Result<PlanResult, PlanError> {
     let settings = fm2_settings(p, limits);
     let t = Instant::now();
-    let path = fm2::plan_path(map, &zz.zigzag, &settings, control)?;
+    let path = match &excluded {
+        Some((_, _, cells)) => exclusions::plan_path(map, cells, &settings, control)?,
+        None => fm2::plan_path(map, &zz.zigzag, &settings, control)?,
+    };
     let fm2_ms = elapsed_ms(t);
 
     // The legs first: their items count against `params.max_mission_items`.
@@ -172,8 +189,27 @@ pub(crate) fn plan_along(
         })?
     };
     let xy: Vec<[f64; 2]> = path.points.iter().map(|p| [p[0], p[1]]).collect();
+    let exclusions = match excluded {
+        Some((mission, ex, cells)) => {
+            let flat = |l: &[[f64; 3]]| l.iter().map(|p| [p[0], p[1]]).collect::<Vec<_>>();
+            let mut lines = vec![xy.clone(), flat(&waypoints.points)];
+            if let Some(t) = &transit {
+                lines.extend(
+                    [&t.out, &t.back, &t.out_waypoints, &t.back_waypoints].map(|l| flat(l)),
+                );
+            }
+            Some(exclusions::report(mission, ex, cells, &lines)?)
+        }
+        None => None,
+    };
     let (area_m2, covered_fraction) =
         coverage::footprint_coverage(area.vertices(), &xy, p.band_spacing_m / 2.0, control)?;
+    let (area_m2, covered_fraction) = match &exclusions {
+        Some(e) if e.area_to_cover_m2 > 0.0 => {
+            (e.area_to_cover_m2, e.covered_m2 / e.area_to_cover_m2)
+        }
+        _ => (area_m2, covered_fraction),
+    };
     let path_length_m = crate::geometry::length3(&path.points);
     let metrics = elapsed_ms(t);
     let mission_length_m = transit.as_ref().map(|t| t.out_m + path_length_m + t.back_m);
@@ -222,6 +258,7 @@ pub(crate) fn plan_along(
         },
         survey,
         fleet: None,
+        exclusions,
     })
 }
 
@@ -367,6 +404,7 @@ mod tests {
             map,
             area,
             params,
+            holes: Vec::new(),
             no_fly: Vec::new(),
             fleet: None,
         };

@@ -268,6 +268,10 @@ pub struct PlanResult {
     /// `path` and `waypoints` then join the vehicles' survey paths in band order.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fleet: Option<super::fleet::FleetReport>,
+    /// With holes or no-fly zones: what was covered and left out, the cells and the
+    /// connections between them, and the check against the zones.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exclusions: Option<super::exclusions::ExclusionReport>,
 }
 
 impl Timings {

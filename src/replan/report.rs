@@ -156,6 +156,7 @@ pub(super) fn build(
             },
             survey: None,
             fleet: None,
+            exclusions: None,
         },
         changes,
         detour,

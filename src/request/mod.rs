@@ -8,6 +8,7 @@
 mod area;
 pub mod camera;
 pub mod fleet;
+mod holes;
 mod home;
 pub mod limits;
 mod map;
@@ -86,6 +87,8 @@ pub struct Mission {
     pub area: AreaPolygon,
     /// The settings.
     pub params: Params,
+    /// Parts of the area not to cover (they may be flown over), inside it.
+    pub holes: Vec<AreaPolygon>,
     /// Zones never entered at any height, in the request's order (`no_fly`).
     pub no_fly: Vec<NoFlyZone>,
     /// The vehicles sharing the area, when the request has a fleet.
@@ -112,6 +115,13 @@ impl PlanRequest {
             .or_else(|| dem.then(|| area::first_vertex(&self.area)).flatten());
         let area = area::parse_area(
             &self.area,
+            origin.as_ref(),
+            limits.max_vertices,
+            &mut errors,
+        );
+        let holes = holes::parse_holes(
+            &self.area,
+            area.as_ref(),
             origin.as_ref(),
             limits.max_vertices,
             &mut errors,
@@ -145,11 +155,22 @@ impl PlanRequest {
                 }
             }
         }
-        match (map, area, params, no_fly) {
-            (Some(map), Some(area), Some(params), Some(no_fly)) if errors.is_empty() => {
+        let excluded = |z: &Option<Vec<NoFlyZone>>| z.as_ref().is_some_and(|z| !z.is_empty());
+        if fleet.is_some() && (excluded(&no_fly) || holes.as_ref().is_some_and(|h| !h.is_empty())) {
+            // The fleet's shares are split on the whole area's bands: not yet on cells.
+            errors.push(FieldError::new(
+                "/fleet",
+                "a fleet is planned over the whole area: it cannot be combined with area holes or no_fly zones yet",
+            ));
+        }
+        match (map, area, params, no_fly, holes) {
+            (Some(map), Some(area), Some(params), Some(no_fly), Some(holes))
+                if errors.is_empty() =>
+            {
                 Ok(Mission {
                     map,
                     area,
+                    holes,
                     params,
                     no_fly,
                     fleet,

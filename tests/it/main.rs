@@ -10,6 +10,7 @@ mod de_sweep;
 mod dem;
 mod detour;
 mod dockerfile;
+mod exclusions;
 mod exports;
 mod fixtures;
 mod fleet;

@@ -37,7 +37,9 @@ pub fn plan_fleet(
     let (polygon, d) = (mission.area.vertices(), p.band_spacing_m);
     let vehicles = &fleet.vehicles;
     let objective = |a: f64| split::longest_s(polygon, a, d, vehicles);
-    let found = angle::search_with(polygon, p, objective, control)?;
+    let breaks = crate::coverage::breakpoints(polygon, d);
+    let budget = angle::scan_budget(polygon.len());
+    let found = angle::search_with(objective, &breaks, budget, p, control)?;
     let layout = Layout::new(polygon, found.alpha_deg, d);
     let split = layout.as_ref().and_then(|l| split::split(l, vehicles));
     let (Some(layout), Some(split)) = (layout, split) else {
@@ -208,6 +210,7 @@ fn assemble(
         },
         survey: None,
         fleet: Some(report),
+        exclusions: None,
     })
 }
 

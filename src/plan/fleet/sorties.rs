@@ -94,6 +94,7 @@ pub fn plan_share(
             let plan = plan_along(
                 (&mission.map, &mission.area, &params),
                 zz,
+                None,
                 limits,
                 control,
                 t0,
