@@ -42,6 +42,7 @@ impl Conns {
         let client = Client::open(url).map_err(|e| format!("FM2COVER_REDIS_URL: {e}"))?;
         let server = match client.get_connection_info().addr() {
             redis::ConnectionAddr::Tcp(host, port) => format!("{host}:{port}"),
+            redis::ConnectionAddr::TcpTls { host, port, .. } => format!("{host}:{port} (TLS)"),
             redis::ConnectionAddr::Unix(path) => path.display().to_string(),
             other => format!("{other}"),
         };

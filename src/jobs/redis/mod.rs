@@ -578,3 +578,5 @@ impl JobStore for RedisStore {
 pub(crate) mod testing;
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tls_tests;
