@@ -76,11 +76,13 @@ fn detour_replan(cr: &mut Criterion) {
             .map(|w| format!("{} × {} = {} cells", w.columns[0], w.columns[1], w.cells))
             .collect();
         println!(
-            "detour replan ({name}), one call: total {:.3} ms, old path {:.3} ms, FM² {:.3} ms, \
-             window {}, added {:.1} m, uncovered {:.0} m²",
+            "detour replan ({name}), one call: total {:.3} ms, validate {:.3} ms, old path {:.3} ms, \
+             FM² {:.3} ms, metrics {:.3} ms, window {}, added {:.1} m, uncovered {:.0} m²",
             r.plan.timings_ms.total,
+            r.plan.timings_ms.validate,
             r.changes.old_path_ms,
             r.plan.timings_ms.fm2,
+            r.plan.timings_ms.metrics,
             windows.join(", "),
             d.added_length_m,
             d.uncovered_m2

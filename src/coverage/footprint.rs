@@ -160,8 +160,9 @@ impl PolygonRows {
 /// lower end (less the half width).
 pub(crate) struct PathRows {
     r: f64,
-    /// Segments (a single point is a segment of zero length), by y_min − r.
-    segments: Vec<[[f64; 2]; 2]>,
+    /// Segments (a single point is a segment of zero length), by y_min − r, with
+    /// what their cuts need computed once.
+    capsules: Vec<Capsule>,
     next: usize,
     active: Vec<usize>,
 }
@@ -172,7 +173,10 @@ impl PathRows {
         segments.sort_by(|p, q| p[0][1].min(p[1][1]).total_cmp(&q[0][1].min(q[1][1])));
         Self {
             r,
-            segments,
+            capsules: segments
+                .iter()
+                .map(|s| Capsule::new(s[0], s[1], r))
+                .collect(),
             next: 0,
             active: Vec::new(),
         }
@@ -180,74 +184,97 @@ impl PathRows {
 
     /// The y range of the footprint, or `None` if there is no segment.
     pub(crate) fn y_range(&self) -> Option<(f64, f64)> {
-        let lo = self.segments.first()?;
+        let lo = self.capsules.first()?;
         let hi = self
-            .segments
+            .capsules
             .iter()
-            .map(|s| s[0][1].max(s[1][1]))
+            .map(|c| c.y_max)
             .fold(f64::NEG_INFINITY, f64::max);
-        Some((lo[0][1].min(lo[1][1]) - self.r, hi + self.r))
+        Some((lo.y_min - self.r, hi + self.r))
     }
 
     /// Pushes onto `out` the interval each capsule cuts from the line `y` (unsorted,
     /// unmerged). Rows must be asked for in increasing `y`.
     pub(crate) fn push_intervals(&mut self, y: f64, out: &mut Vec<[f64; 2]>) {
         let r = self.r;
-        let ymin = |s: &[[f64; 2]; 2]| s[0][1].min(s[1][1]);
-        while self.next < self.segments.len() && ymin(&self.segments[self.next]) - r <= y {
+        while self.next < self.capsules.len() && self.capsules[self.next].y_min - r <= y {
             self.active.push(self.next);
             self.next += 1;
         }
-        let segments = &self.segments;
-        self.active
-            .retain(|&k| segments[k][0][1].max(segments[k][1][1]) + r >= y);
+        let capsules = &self.capsules;
+        self.active.retain(|&k| capsules[k].y_max + r >= y);
         out.extend(
             self.active
                 .iter()
-                .filter_map(|&k| capsule_interval(segments[k][0], segments[k][1], r, y)),
+                .filter_map(|&k| capsules[k].interval(r, y)),
         );
     }
 }
 
-/// The interval that the capsule of `a`–`b` with radius `r` cuts from the line `y`.
-///
-/// The capsule is convex, so the cut is one interval, and its ends lie on the
-/// discs at `a` and `b` or on the two sides of the rectangle between them: the hull
-/// of the discs' chords and of the sides' crossings is the cut.
-fn capsule_interval(a: [f64; 2], b: [f64; 2], r: f64, y: f64) -> Option<[f64; 2]> {
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    let mut take = |x: f64| {
-        lo = lo.min(x);
-        hi = hi.max(x);
-    };
-    for p in [a, b] {
-        let dy = y - p[1];
-        if dy.abs() <= r {
-            let w = (r * r - dy * dy).max(0.0).sqrt();
-            take(p[0] - w);
-            take(p[0] + w);
+/// A segment's capsule: its ends, its y range, and its two sides (the segment moved
+/// by the radius along either normal; none for a segment of zero length).
+struct Capsule {
+    a: [f64; 2],
+    b: [f64; 2],
+    y_min: f64,
+    y_max: f64,
+    sides: Option<[[[f64; 2]; 2]; 2]>,
+}
+
+impl Capsule {
+    fn new(a: [f64; 2], b: [f64; 2], r: f64) -> Self {
+        let d = [b[0] - a[0], b[1] - a[1]];
+        let len = d[0].hypot(d[1]);
+        let sides = (len > 0.0).then(|| {
+            let n = [-d[1] / len * r, d[0] / len * r];
+            [1.0, -1.0].map(|sign: f64| {
+                [
+                    [a[0] + sign * n[0], a[1] + sign * n[1]],
+                    [b[0] + sign * n[0], b[1] + sign * n[1]],
+                ]
+            })
+        });
+        Self {
+            a,
+            b,
+            y_min: a[1].min(b[1]),
+            y_max: a[1].max(b[1]),
+            sides,
         }
     }
-    let d = [b[0] - a[0], b[1] - a[1]];
-    let len = d[0].hypot(d[1]);
-    if len > 0.0 {
-        let n = [-d[1] / len * r, d[0] / len * r];
-        for sign in [1.0, -1.0] {
-            let (p, q) = (
-                [a[0] + sign * n[0], a[1] + sign * n[1]],
-                [b[0] + sign * n[0], b[1] + sign * n[1]],
-            );
+
+    /// The interval that the capsule with radius `r` cuts from the line `y`.
+    ///
+    /// The capsule is convex, so the cut is one interval, and its ends lie on the
+    /// discs at `a` and `b` or on the two sides of the rectangle between them: the
+    /// hull of the discs' chords and of the sides' crossings is the cut.
+    fn interval(&self, r: f64, y: f64) -> Option<[f64; 2]> {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        let mut take = |x: f64| {
+            lo = lo.min(x);
+            hi = hi.max(x);
+        };
+        for p in [self.a, self.b] {
+            let dy = y - p[1];
+            if dy.abs() <= r {
+                let w = (r * r - dy * dy).max(0.0).sqrt();
+                take(p[0] - w);
+                take(p[0] + w);
+            }
+        }
+        for [p, q] in self.sides.iter().flatten() {
             if (p[1] - y) * (q[1] - y) <= 0.0 && p[1] != q[1] {
                 take(p[0] + (y - p[1]) / (q[1] - p[1]) * (q[0] - p[0]));
             }
         }
+        (lo <= hi).then_some([lo, hi])
     }
-    (lo <= hi).then_some([lo, hi])
 }
 
 /// Sorts `spans` and merges the overlapping ones in place.
 pub(crate) fn merge(spans: &mut Vec<[f64; 2]>) {
-    spans.sort_by(|p, q| p[0].total_cmp(&q[0]));
+    // Unstable: spans of equal start merge the same in either order.
+    spans.sort_unstable_by(|p, q| p[0].total_cmp(&q[0]));
     let mut out = 0;
     for k in 0..spans.len() {
         let s = spans[k];

@@ -7,6 +7,7 @@ use utoipa::ToSchema;
 
 use super::around::passable;
 use super::detour::{DetourStretch, Way};
+use super::near::NearGrid;
 use super::old_path::OldPath;
 use super::request::Input;
 use super::splice::NewPath;
@@ -127,15 +128,12 @@ fn missed_run(
 ) -> Option<(usize, usize)> {
     let map = &input.new_map;
     let level = input.mission.params.flight_level_m;
-    let near = near_points(path, stretch, hw);
+    let near = NearGrid::new(&near_points(path, stretch, hw), 0.5 * hw);
     let missed = |q: &[f64; 3]| {
         let flyable = map
             .cell_of(*q)
             .is_some_and(|(i, j, _)| passable(input, level, i, j));
-        flyable
-            && near
-                .iter()
-                .all(|p| dist2([p[0], p[1]], [q[0], q[1]]) > 0.5 * hw)
+        flyable && !near.any_within(xy(*q))
     };
     // Only the band after the obstacle: past the stretch's last blocked point.
     let after = stretch
@@ -300,7 +298,10 @@ fn uncovered(
                 hi[d] = hi[d].max(p[d] + hw);
             }
         }
-        let within = |q: [f64; 2], pts: &[[f64; 3]]| pts.iter().any(|p| dist2(xy(*p), q) <= hw);
+        let (old_near, new_near) = (NearGrid::new(stretch, hw), NearGrid::new(&near, hw));
+        // A sample never lies in a rectangle of its own stretch (they are on earlier
+        // rows, or behind it on its row).
+        let earlier = rects.len();
         let (nx, ny) = (
             ((hi[0] - lo[0]) / g).ceil() as usize,
             ((hi[1] - lo[1]) / g).ceil() as usize,
@@ -313,9 +314,9 @@ fn uncovered(
                 let q = [x, y];
                 let missed = i < nx
                     && inside_ring(ring, q)
-                    && within(q, stretch)
-                    && !within(q, &near)
-                    && !in_earlier(&rects, q);
+                    && old_near.any_within(q)
+                    && !new_near.any_within(q)
+                    && !in_earlier(&rects[..earlier], q);
                 match (missed, run) {
                     (true, None) => run = Some(x),
                     (false, Some(x0)) => {

@@ -22,6 +22,7 @@ mod held;
 mod infeasible;
 mod local;
 mod missed;
+mod near;
 mod no_fly;
 mod obstacles;
 mod old_path;
