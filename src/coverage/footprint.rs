@@ -164,19 +164,22 @@ pub(crate) struct PathRows {
     /// what their cuts need computed once.
     capsules: Vec<Capsule>,
     next: usize,
+    /// The capsules that span the row, in path order.
     active: Vec<usize>,
 }
 
 impl PathRows {
     /// The capsules of `segments` with half width `r` (positive, finite).
-    pub(crate) fn new(mut segments: Vec<[[f64; 2]; 2]>, r: f64) -> Self {
-        segments.sort_by(|p, q| p[0][1].min(p[1][1]).total_cmp(&q[0][1].min(q[1][1])));
+    pub(crate) fn new(segments: Vec<[[f64; 2]; 2]>, r: f64) -> Self {
+        let mut capsules: Vec<Capsule> = segments
+            .iter()
+            .enumerate()
+            .map(|(n, s)| Capsule::new(s[0], s[1], r, n))
+            .collect();
+        capsules.sort_by(|p, q| p.y_min.total_cmp(&q.y_min));
         Self {
             r,
-            capsules: segments
-                .iter()
-                .map(|s| Capsule::new(s[0], s[1], r))
-                .collect(),
+            capsules,
             next: 0,
             active: Vec::new(),
         }
@@ -193,21 +196,36 @@ impl PathRows {
         Some((lo.y_min - self.r, hi + self.r))
     }
 
-    /// Pushes onto `out` the interval each capsule cuts from the line `y` (unsorted,
-    /// unmerged). Rows must be asked for in increasing `y`.
+    /// Pushes onto `out` the intervals the capsules cut from the line `y`, those of
+    /// consecutive capsules along the path that overlap already joined (unsorted,
+    /// not all merged: their union is the capsules'). Rows must be asked for in
+    /// increasing `y`.
     pub(crate) fn push_intervals(&mut self, y: f64, out: &mut Vec<[f64; 2]>) {
         let r = self.r;
-        while self.next < self.capsules.len() && self.capsules[self.next].y_min - r <= y {
-            self.active.push(self.next);
+        let capsules = &self.capsules;
+        while self.next < capsules.len() && capsules[self.next].y_min - r <= y {
+            let order = capsules[self.next].order;
+            let at = self.active.partition_point(|&k| capsules[k].order < order);
+            self.active.insert(at, self.next);
             self.next += 1;
         }
-        let capsules = &self.capsules;
         self.active.retain(|&k| capsules[k].y_max + r >= y);
-        out.extend(
-            self.active
-                .iter()
-                .filter_map(|&k| capsules[k].interval(r, y)),
-        );
+        let first = out.len();
+        for s in self
+            .active
+            .iter()
+            .filter_map(|&k| capsules[k].interval(r, y))
+        {
+            // The path's next capsule mostly overlaps the last: one span for both
+            // (the same union), so that fewer are sorted.
+            let joined = out.len() > first;
+            match out.last_mut() {
+                Some(last) if joined && s[0] <= last[1] && last[0] <= s[1] => {
+                    *last = [last[0].min(s[0]), last[1].max(s[1])];
+                }
+                _ => out.push(s),
+            }
+        }
     }
 }
 
@@ -219,10 +237,12 @@ struct Capsule {
     y_min: f64,
     y_max: f64,
     sides: Option<[[[f64; 2]; 2]; 2]>,
+    /// Its place along the path.
+    order: usize,
 }
 
 impl Capsule {
-    fn new(a: [f64; 2], b: [f64; 2], r: f64) -> Self {
+    fn new(a: [f64; 2], b: [f64; 2], r: f64, order: usize) -> Self {
         let d = [b[0] - a[0], b[1] - a[1]];
         let len = d[0].hypot(d[1]);
         let sides = (len > 0.0).then(|| {
@@ -240,6 +260,7 @@ impl Capsule {
             y_min: a[1].min(b[1]),
             y_max: a[1].max(b[1]),
             sides,
+            order,
         }
     }
 
