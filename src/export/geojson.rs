@@ -75,6 +75,7 @@ pub fn plan_geojson_with(
     if let Some(s) = &r.survey {
         features.extend(super::triggers::photo_features(origin, s, footprints));
     }
+    features.extend(super::fences::geojson_features(origin, r));
     Ok(collection(features, summary))
 }
 

@@ -58,6 +58,12 @@ pub fn kml(result: &PlanResult, control: &Control) -> Result<String, ExportError
     if result.transit.is_some() {
         style(&mut out, "transit", "ffff00ff", 2.0, None);
     }
+    if result.exclusions.is_some() {
+        style(&mut out, "hole", "ff808080", 1.5, Some("40808080"));
+        style(&mut out, "no_fly", "ff0000ff", 2.0, Some("600000ff"));
+        style(&mut out, "no_fly_margin", "ff0000ff", 1.0, Some("200000ff"));
+        style(&mut out, "uncovered", "ff00ffff", 1.0, Some("6000ffff"));
+    }
 
     placemark_open(&mut out, "Area", "area", "The area to cover.");
     out.push_str("    <Polygon>\n      <tessellate>1</tessellate>\n");
@@ -101,6 +107,7 @@ pub fn kml(result: &PlanResult, control: &Control) -> Result<String, ExportError
     if let Some(survey) = &result.survey {
         photos(&mut out, origin, survey, control)?;
     }
+    exclusion_placemarks(&mut out, origin, result, control)?;
     out.push_str("</Document>\n</kml>\n");
     Ok(out)
 }
@@ -143,6 +150,72 @@ fn transit_placemarks(
             &coordinates(origin, points.iter().copied(), true, control)?,
         );
         out.push_str("  </Placemark>\n");
+    }
+    Ok(())
+}
+
+/// With holes or no-fly zones: each hole, zone, zone grown by its margin and
+/// uncovered part as a Polygon on the ground, its role in `ExtendedData`.
+fn exclusion_placemarks(
+    out: &mut String,
+    origin: &GeoOrigin,
+    result: &PlanResult,
+    control: &Control,
+) -> Result<(), ExportError> {
+    let Some(e) = &result.exclusions else {
+        return Ok(());
+    };
+    let mut polygon = |name: String, kind: &str, text: String, rings: &[Vec<[f64; 2]>]| {
+        placemark_open(out, &name, kind, &text);
+        role(out, kind);
+        out.push_str("    <Polygon>\n      <tessellate>1</tessellate>\n");
+        out.push_str("      <altitudeMode>clampToGround</altitudeMode>\n");
+        for (k, ring) in rings.iter().enumerate() {
+            let boundary = if k == 0 {
+                "outerBoundaryIs"
+            } else {
+                "innerBoundaryIs"
+            };
+            let closed = ring.iter().chain(ring.first()).map(|p| [p[0], p[1], 0.0]);
+            let _ = writeln!(
+                out,
+                "      <{boundary}><LinearRing><coordinates>{}</coordinates></LinearRing></{boundary}>",
+                coordinates(origin, closed, false, control)?
+            );
+        }
+        out.push_str("    </Polygon>\n  </Placemark>\n");
+        Ok::<(), ExportError>(())
+    };
+    for (n, h) in e.hole_rings.iter().enumerate() {
+        let text = "A part of the area not to cover (may be flown over).".to_string();
+        polygon(
+            format!("Hole {}", n + 1),
+            "hole",
+            text,
+            std::slice::from_ref(h),
+        )?;
+    }
+    for (n, z) in e.zones.iter().enumerate() {
+        let text = format!("Never entered, at any height; margin {:.1} m.", z.margin_m);
+        polygon(
+            format!("No-fly zone {}", n + 1),
+            "no_fly",
+            text,
+            std::slice::from_ref(&z.polygon),
+        )?;
+        for o in &z.outline {
+            let text = format!(
+                "No-fly zone {} grown by its margin of {:.1} m.",
+                n + 1,
+                z.margin_m
+            );
+            let name = format!("No-fly zone {} with margin", n + 1);
+            polygon(name, "no_fly_margin", text, std::slice::from_ref(o))?;
+        }
+    }
+    for (n, rings) in super::fences::uncovered_polygons(result).iter().enumerate() {
+        let text = "A part of what may be flown left uncovered.".to_string();
+        polygon(format!("Uncovered {}", n + 1), "uncovered", text, rings)?;
     }
     Ok(())
 }

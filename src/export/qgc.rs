@@ -175,11 +175,7 @@ pub fn qgc_plan(
     let items = items.collect();
     Ok(QgcPlan {
         file_type: "Plan".into(),
-        geo_fence: GeoFence {
-            circles: Vec::new(),
-            polygons: Vec::new(),
-            version: 2,
-        },
+        geo_fence: geo_fence(result)?,
         ground_station: "QGroundControl".into(),
         mission: Mission {
             cruise_speed: options.cruise_speed_mps,
@@ -196,6 +192,39 @@ pub fn qgc_plan(
             version: 2,
         },
         version: 1,
+    })
+}
+
+/// The geofence: with holes or no-fly zones, the inclusion fence
+/// ([`super::fences::inclusion_ring`]) and each zone grown by its margin as an
+/// exclusion fence, laid out as QGroundControl's `QGCFencePolygon::saveToJson` writes
+/// them (`inclusion`, `polygon` of [latitude, longitude], `version` 1); empty without.
+fn geo_fence(result: &PlanResult) -> Result<GeoFence, ExportError> {
+    let origin = result.origin.as_ref().ok_or(ExportError::NoOrigin)?;
+    let fence = |inclusion: bool, ring: &[[f64; 2]]| {
+        let polygon: Vec<[f64; 2]> = ring
+            .iter()
+            .map(|p| {
+                let [lon, lat] = origin.to_lon_lat(p[0], p[1]);
+                [lat, lon]
+            })
+            .collect();
+        serde_json::json!({"inclusion": inclusion, "polygon": polygon, "version": 1})
+    };
+    let inclusion = super::fences::inclusion_ring(result);
+    let polygons = inclusion
+        .iter()
+        .map(|r| fence(true, r))
+        .chain(
+            super::fences::exclusion_rings(result)
+                .iter()
+                .map(|r| fence(false, r)),
+        )
+        .collect();
+    Ok(GeoFence {
+        circles: Vec::new(),
+        polygons,
+        version: 2,
     })
 }
 

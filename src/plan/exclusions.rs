@@ -62,6 +62,28 @@ pub struct ExclusionReport {
     /// The mission (path, waypoints, transit legs) was checked clear of every zone
     /// and its margin, segment by segment.
     pub clear_of_no_fly: bool,
+    /// The holes' rings [x, y] in metres, as the request gives them.
+    #[serde(default)]
+    #[schema(value_type = Vec<Vec<Vec<f64>>>)]
+    pub hole_rings: Vec<Vec<[f64; 2]>>,
+    /// The no-fly zones, in the request's order.
+    #[serde(default)]
+    pub zones: Vec<ZoneOutline>,
+}
+
+/// A no-fly zone as the exports draw it.
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize, ToSchema)]
+pub struct ZoneOutline {
+    /// The zone's ring [x, y] in metres.
+    #[schema(value_type = Vec<Vec<f64>>)]
+    pub polygon: Vec<[f64; 2]>,
+    /// The distance kept from it (m).
+    pub margin_m: f64,
+    /// The zone grown by its margin: rings [x, y] in metres holding every point
+    /// within the margin (edges swept, vertices by circumscribing 16-gons), the
+    /// exclusion geofence of the mission files.
+    #[schema(value_type = Vec<Vec<Vec<f64>>>)]
+    pub outline: Vec<Vec<[f64; 2]>>,
 }
 
 /// The map with zones blocked and the region bands cover.
@@ -396,6 +418,20 @@ pub fn report(
         outer_cost_m: plan.outer_cost_m,
         mission_estimate_m: plan.mission_estimate_m,
         clear_of_no_fly: true,
+        hole_rings: mission
+            .holes
+            .iter()
+            .map(|h| h.vertices().to_vec())
+            .collect(),
+        zones: mission
+            .no_fly
+            .iter()
+            .map(|z| ZoneOutline {
+                polygon: z.ring().to_vec(),
+                margin_m: z.margin_m(),
+                outline: z.grown(0.0),
+            })
+            .collect(),
     })
 }
 

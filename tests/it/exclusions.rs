@@ -3,8 +3,13 @@
 //! `geo`'s distances and boolean operations, independently of the planner's tests.
 
 use fm2cover::control::Control;
+use fm2cover::export::kml::kml;
+use fm2cover::export::mission::MissionOptions;
+use fm2cover::export::plan_geojson;
+use fm2cover::export::qgc::qgc_plan;
 use fm2cover::plan::{plan_request, PlanResult};
 use fm2cover::request::{Limits, PlanRequest};
+use fm2cover::terrain::GeoOrigin;
 use geo::{
     Area, BooleanOps, Buffer, Distance, Euclidean, Length, Line, LineString, MultiPolygon, Polygon,
 };
@@ -132,4 +137,136 @@ fn a_zone_that_shuts_in_the_whole_area_is_refused() {
     let req: PlanRequest = serde_json::from_value(v).unwrap();
     let e = plan_request(&req, &Limits::default(), &Control::new()).unwrap_err();
     assert!(e.to_string().contains("nothing of the area"), "{e}");
+}
+
+/// Lon/lat pairs (or [lat, lon] with `lat_first`) back in the local frame.
+fn local(origin: &GeoOrigin, pts: &Value, lat_first: bool) -> Vec<(f64, f64)> {
+    pts.as_array()
+        .unwrap()
+        .iter()
+        .map(|p| {
+            let (a, b) = (p[0].as_f64().unwrap(), p[1].as_f64().unwrap());
+            let [x, y] = if lat_first {
+                origin.to_local(b, a)
+            } else {
+                origin.to_local(a, b)
+            };
+            (x, y)
+        })
+        .collect()
+}
+
+#[test]
+fn geojson_qgc_and_kml_carry_the_zone_the_fences_and_the_uncovered_parts() {
+    let zone = json!([[300, 300], [800, 300], [800, 360], [300, 360]]);
+    let hole = json!([[200, 380], [300, 380], [300, 420], [200, 420]]);
+    let mut v = flat(json!({"no_fly": [{"polygon": zone, "margin_m": 15}], "holes": [hole]}));
+    v["map"]["origin"] = json!({"lat": 40.3325, "lon": -3.7654});
+    let origin = GeoOrigin {
+        lat: 40.3325,
+        lon: -3.7654,
+    };
+    let r = plan(&v);
+    let e = r.exclusions.as_ref().unwrap();
+    let z = polygon(&zone);
+
+    // GeoJSON: the zone's own ring, the grown ring at least 15 m out, the hole, the
+    // uncovered parts summing to the report's uncovered area (1 m² pieces left out).
+    let gj = serde_json::to_value(plan_geojson(&r).unwrap()).unwrap();
+    let role = |f: &&Value, name: &str| f["properties"]["role"] == name;
+    let features = gj["features"].as_array().unwrap();
+    let of = |name: &str| {
+        features
+            .iter()
+            .filter(|f| role(f, name))
+            .collect::<Vec<_>>()
+    };
+    let [nf] = of("no_fly")[..] else {
+        panic!("one no_fly feature")
+    };
+    assert_eq!(nf["properties"]["margin_m"].as_f64(), Some(15.0));
+    let ring = local(&origin, &nf["geometry"]["coordinates"][0], false);
+    let back = Polygon::new(LineString::from(ring), vec![]);
+    assert!(
+        (back.unsigned_area() - z.unsigned_area()).abs() < 1.0,
+        "{back:?}"
+    );
+    let [grown] = of("no_fly_margin")[..] else {
+        panic!("one margin feature")
+    };
+    let grown = Polygon::new(
+        LineString::from(local(&origin, &grown["geometry"]["coordinates"][0], false)),
+        vec![],
+    );
+    let rim = geo::MultiLineString::new(vec![grown.exterior().clone()]);
+    let gap = Euclidean.distance(&rim, &z);
+    assert!(
+        (14.9..16.0).contains(&gap),
+        "grown ring {gap:.3} m from the zone"
+    );
+    assert_eq!(of("hole").len(), 1);
+    let uncovered: f64 = of("uncovered")
+        .iter()
+        .map(|f| f["properties"]["area_m2"].as_f64().unwrap())
+        .sum();
+    assert!(
+        (uncovered - e.uncovered_m2).abs() < 0.01 * e.uncovered_m2 + 20.0,
+        "{uncovered} vs {}",
+        e.uncovered_m2
+    );
+
+    // QGC: an inclusion fence holding every waypoint, an exclusion fence (the grown
+    // zone) holding none, [lat, lon] vertices, QGCFencePolygon's keys.
+    let plan_file = qgc_plan(&r, &r.waypoints, &MissionOptions::default()).unwrap();
+    let q: Value = serde_json::from_str(&serde_json::to_string(&plan_file).unwrap()).unwrap();
+    let fences = q["geoFence"]["polygons"].as_array().unwrap();
+    assert_eq!(fences.len(), 2, "{fences:?}");
+    for f in fences {
+        let mut keys: Vec<&str> = f.as_object().unwrap().keys().map(|k| k.as_str()).collect();
+        keys.sort();
+        assert_eq!(keys, ["inclusion", "polygon", "version"]);
+        assert_eq!(f["version"], 1);
+    }
+    let ring = |f: &Value| {
+        Polygon::new(
+            LineString::from(local(&origin, &f["polygon"], true)),
+            vec![],
+        )
+    };
+    let (inc, exc) = (ring(&fences[0]), ring(&fences[1]));
+    assert_eq!(
+        (
+            fences[0]["inclusion"].as_bool(),
+            fences[1]["inclusion"].as_bool()
+        ),
+        (Some(true), Some(false))
+    );
+    assert!((exc.unsigned_area() - grown.unsigned_area()).abs() < 1.0);
+    use geo::Intersects;
+    for w in r.waypoints.points.windows(2) {
+        let seg = Line::new((w[0][0], w[0][1]), (w[1][0], w[1][1]));
+        assert!(
+            !seg.intersects(&exc),
+            "waypoint leg {seg:?} enters the exclusion fence"
+        );
+        // Inside, or on a fence vertex up to the lon/lat round trip (1 mm).
+        let p = geo::Point::new(w[0][0], w[0][1]);
+        let d = Euclidean.distance(&p, &inc);
+        assert!(d < 1e-3, "waypoint {p:?} {d} m outside the inclusion fence");
+    }
+
+    // KML: the same zone, hole and uncovered parts by their roles.
+    let text = kml(&r, &Control::new()).unwrap();
+    let doc = roxmltree::Document::parse(&text).expect("well-formed XML");
+    let roles: Vec<&str> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("Data") && n.attribute("name") == Some("role"))
+        .filter_map(|n| n.children().find(|c| c.has_tag_name("value"))?.text())
+        .collect();
+    let count = |name: &str| roles.iter().filter(|&&r| r == name).count();
+    assert_eq!(
+        (count("no_fly"), count("no_fly_margin"), count("hole")),
+        (1, 1, 1)
+    );
+    assert_eq!(count("uncovered"), of("uncovered").len());
 }
