@@ -3,6 +3,7 @@
 //! one list of formats with the function that writes a result in any of them.
 
 pub mod fleet;
+pub mod fences;
 pub mod format;
 pub mod geojson;
 pub mod kml;
