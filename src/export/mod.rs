@@ -2,8 +2,8 @@
 //! `.plan`, `QGC WPL 110` and KML, the waypoints the mission files carry, and the
 //! one list of formats with the function that writes a result in any of them.
 
-pub mod fleet;
 pub mod fences;
+pub mod fleet;
 pub mod format;
 pub mod geojson;
 pub mod kml;
