@@ -17,7 +17,13 @@ use redis::Script;
 /// beyond `maxf` are deleted; returns their ids.
 const RETIRE: &str = r#"
 local function retire(now, maxf)
-  redis.call('ZADD', KEYS[5], now, ARGV[2])
+  -- Scores strictly rise, so jobs finished in the same millisecond keep their order.
+  local score = tonumber(now)
+  local last = redis.call('ZRANGE', KEYS[5], -1, -1, 'WITHSCORES')
+  if last[2] and tonumber(last[2]) >= score then
+    score = tonumber(last[2]) + 0.01
+  end
+  redis.call('ZADD', KEYS[5], score, ARGV[2])
   local evicted = {}
   local extra = redis.call('ZCARD', KEYS[5]) - maxf
   if extra > 0 then
