@@ -4,12 +4,14 @@
 
 pub mod ceiling;
 pub mod corridor;
+pub mod field;
 pub mod planner;
 pub mod refine;
 pub mod velocity;
 pub mod window;
 
 pub use corridor::corridor_mask;
+pub use field::ArrivalField;
 pub use planner::{
     check_window_size, flight_point, max_climb_deg, plan_path, solve_between, Fm2Error, Fm2Path,
     Fm2Settings, Fm2Timings, DEFAULT_MAX_CLIMB_DEG,

@@ -119,9 +119,22 @@ pub fn plan(
 /// flight order and estimate): FM², the legs with `params.home`, the waypoints and
 /// the metrics. `t0` is when the plan began, for `timings_ms.total`.
 pub(crate) fn plan_along(
+    scene: (&crate::terrain::Map, &crate::request::AreaPolygon, &Params),
+    zz: ZigzagResult,
+    limits: &Limits,
+    control: &Control,
+    t0: Instant,
+) -> Result<PlanResult, PlanError> {
+    plan_along_with(scene, zz, limits, None, control, t0)
+}
+
+/// [`plan_along`] with the legs by descent on `field` when given (one arrival field
+/// from home for all of a fleet vehicle's legs, [`transit::HomeField`]).
+pub(crate) fn plan_along_with(
     (map, area, p): (&crate::terrain::Map, &crate::request::AreaPolygon, &Params),
     zz: ZigzagResult,
     limits: &Limits,
+    field: Option<&transit::HomeField>,
     control: &Control,
     t0: Instant,
 ) -> Result<PlanResult, PlanError> {
@@ -138,7 +151,7 @@ pub(crate) fn plan_along(
             limits,
             home,
             (order, estimate),
-            &path,
+            (&path, field),
             control,
         )?),
         _ => None,

@@ -9,7 +9,7 @@ use utoipa::ToSchema;
 use crate::control::Control;
 use crate::coverage::{self, FlightOrder, Zigzag};
 use crate::export::waypoints::{simplify_path_in, Waypoints};
-use crate::fm2::{self, Fm2Error, Fm2Path, Fm2Settings};
+use crate::fm2::{self, ArrivalField, Fm2Error, Fm2Path, Fm2Settings};
 use crate::request::{Limits, Params};
 use crate::terrain::Map;
 
@@ -107,14 +107,16 @@ pub fn transit_radius(map: &Map, a: [f64; 2], b: [f64; 2]) -> f64 {
 }
 
 /// Both legs between `home` and the survey `path` (planned already), with FM² in a
-/// corridor around each straight leg ([`transit_radius`]), at `p.transit_agl_m`.
+/// corridor around each straight leg ([`transit_radius`]), at `p.transit_agl_m`; or,
+/// given a `field` towards the same point over home, both by descent on it (the leg
+/// out is the descent from the survey's first point, reversed).
 pub fn plan_transit(
     map: &Map,
     p: &Params,
     limits: &Limits,
     home: [f64; 2],
     (order, estimate_m): (FlightOrder, f64),
-    path: &Fm2Path,
+    (path, field): (&Fm2Path, Option<&HomeField>),
     control: &Control,
 ) -> Result<TransitReport, PlanError> {
     let t0 = std::time::Instant::now();
@@ -133,10 +135,34 @@ pub fn plan_transit(
             },
         )
     })?;
-    let out = leg(map, &survey, agl, over_home, first, control)
-        .map_err(|e| PlanError::from_transit(LEG_OUT, e))?;
-    let back = leg(map, &survey, agl, last, over_home, control)
-        .map_err(|e| PlanError::from_transit(LEG_BACK, e))?;
+    let (out, back, radius) = match field.filter(|f| f.over_home == over_home) {
+        Some(f) => {
+            let mut out = f
+                .leg_from(map, first)
+                .map_err(|e| PlanError::from_transit(LEG_OUT, e))?;
+            out.points.reverse();
+            let back = f
+                .leg_from(map, last)
+                .map_err(|e| PlanError::from_transit(LEG_BACK, e))?;
+            (out, back, f.reach_m)
+        }
+        None => {
+            let out = leg(map, &survey, agl, over_home, first, control)
+                .map_err(|e| PlanError::from_transit(LEG_OUT, e))?;
+            let back = leg(map, &survey, agl, last, over_home, control)
+                .map_err(|e| PlanError::from_transit(LEG_BACK, e))?;
+            let radius = transit_radius(map, home, [first[0], first[1]]).max(transit_radius(
+                map,
+                [last[0], last[1]],
+                home,
+            ));
+            (out, back, radius)
+        }
+    };
+    let fm2_cells = match field {
+        Some(_) => out.window_cells,
+        None => out.window_cells + back.window_cells,
+    };
     let simplify = |points: &[[f64; 3]]| -> Result<Waypoints, PlanError> {
         Ok(simplify_path_in(
             map,
@@ -156,13 +182,9 @@ pub fn plan_transit(
         back_m: crate::geometry::length3(&back.points),
         order,
         estimate_m,
-        corridor_radius_m: transit_radius(map, home, [first[0], first[1]]).max(transit_radius(
-            map,
-            [last[0], last[1]],
-            home,
-        )),
+        corridor_radius_m: radius,
         flight_level: adherence(map, agl, &both),
-        fm2_cells: out.window_cells + back.window_cells,
+        fm2_cells,
         time_ms: crate::control::elapsed_ms(t0),
         out: out.points,
         back: back.points,
@@ -217,4 +239,86 @@ fn leg(
         path.points.push(to);
     }
     Ok(path)
+}
+
+/// One FM² arrival field towards the point over a home at `transit_agl_m`, over the
+/// box around home and every point a leg may reach, widened by the largest
+/// [`transit_radius`] of those legs: each leg is a descent on it.
+#[derive(Debug, Clone)]
+pub struct HomeField {
+    field: ArrivalField,
+    over_home: [f64; 3],
+    /// How far the box reaches beyond home and the legs' far ends (m).
+    pub reach_m: f64,
+    agl: f64,
+}
+
+impl HomeField {
+    /// The field from `home` over the box around it and `ends` (the legs' far ends
+    /// in the plane), for the mission's parameters `p`.
+    pub fn new(
+        map: &Map,
+        p: &Params,
+        limits: &Limits,
+        home: [f64; 2],
+        ends: &[[f64; 2]],
+        control: &Control,
+    ) -> Result<Self, PlanError> {
+        let agl = p.transit_agl_m;
+        let over_home = fm2::flight_point(map, home, agl).ok_or_else(|| {
+            PlanError::from_transit(
+                LEG_OUT,
+                Fm2Error::Blocked {
+                    what: "start",
+                    x: home[0],
+                    y: home[1],
+                },
+            )
+        })?;
+        let reach_m = ends
+            .iter()
+            .map(|e| transit_radius(map, home, *e))
+            .fold(transit_radius(map, home, home), f64::max);
+        let s = Fm2Settings {
+            flight_level_m: agl,
+            corridor_radius_m: reach_m,
+            refine: 1,
+            ..super::fm2_settings(p, limits)
+        };
+        let mut points = vec![home];
+        points.extend_from_slice(ends);
+        let field = ArrivalField::new(map, &points, reach_m, &s, over_home, control)
+            .map_err(|e| PlanError::from_transit(LEG_OUT, e))?;
+        Ok(HomeField {
+            field,
+            over_home,
+            reach_m,
+            agl,
+        })
+    }
+
+    /// Cells the field was solved on.
+    pub fn cells(&self) -> usize {
+        self.field.cells()
+    }
+
+    /// The leg from `from` (a survey path's end) to the point over home, as [`leg`]
+    /// joins it: from the flight point over `from` when `from` itself is not free.
+    fn leg_from(&self, map: &Map, from: [f64; 3]) -> Result<Fm2Path, Fm2Error> {
+        let xy = [from[0], from[1]];
+        let start = if map.is_free_point(from) {
+            from
+        } else {
+            fm2::flight_point(map, xy, self.agl).ok_or(Fm2Error::Blocked {
+                what: "start",
+                x: xy[0],
+                y: xy[1],
+            })?
+        };
+        let mut path = self.field.path_from(map, start)?;
+        if start != from {
+            path.points.insert(0, from);
+        }
+        Ok(path)
+    }
 }

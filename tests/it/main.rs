@@ -12,6 +12,7 @@ mod dockerfile;
 mod exports;
 mod fixtures;
 mod fleet;
+mod fleet_legs;
 mod fuzz;
 mod home;
 mod hostile;

@@ -51,6 +51,12 @@ impl Track {
 /// The closest horizontal approach of two tracks started at `oa` and `ob` (s), while
 /// both fly: (distance m, time s); `None` when they are never in the air together.
 pub fn closest(a: &Track, oa: f64, b: &Track, ob: f64) -> Option<(f64, f64)> {
+    closest_until(a, oa, b, ob, f64::NEG_INFINITY)
+}
+
+/// [`closest`], stopping at the first approach closer than `floor` (m): enough to
+/// tell whether two tracks keep `floor` apart.
+fn closest_until(a: &Track, oa: f64, b: &Track, ob: f64, floor: f64) -> Option<(f64, f64)> {
     if a.times.is_empty() || b.times.is_empty() {
         return None;
     }
@@ -58,43 +64,72 @@ pub fn closest(a: &Track, oa: f64, b: &Track, ob: f64) -> Option<(f64, f64)> {
     if lo > hi {
         return None;
     }
-    let mut ts: Vec<f64> = a
-        .times
-        .iter()
-        .map(|t| t + oa)
-        .chain(b.times.iter().map(|t| t + ob))
-        .filter(|t| (lo..=hi).contains(t))
-        .chain([lo, hi])
-        .collect();
-    ts.sort_by(f64::total_cmp);
-    ts.dedup();
     let rel = |t: f64| {
         let (p, q) = (a.at(t - oa), b.at(t - ob));
         [p[0] - q[0], p[1] - q[1]]
     };
     let mut best = (f64::INFINITY, lo);
-    let mut r0 = rel(ts[0]);
     let check = |r: [f64; 2], t: f64, best: &mut (f64, f64)| {
         let d = r[0].hypot(r[1]);
         if d < best.0 {
             *best = (d, t);
         }
     };
-    check(r0, ts[0], &mut best);
-    for w in ts.windows(2) {
-        let r1 = rel(w[1]);
+    let (mut t0, mut r0) = (lo, rel(lo));
+    check(r0, t0, &mut best);
+    for t1 in breakpoints(a, oa, b, ob, lo, hi) {
+        if best.0 < floor {
+            break;
+        }
+        if t1 <= t0 {
+            continue;
+        }
+        let r1 = rel(t1);
         // |r0 + s (r1 − r0)| is least at s = −r0·Δ / |Δ|², within [0, 1].
         let dr = [r1[0] - r0[0], r1[1] - r0[1]];
         let dd = dr[0] * dr[0] + dr[1] * dr[1];
         if dd > 0.0 {
             let s = (-(r0[0] * dr[0] + r0[1] * dr[1]) / dd).clamp(0.0, 1.0);
             let r = [r0[0] + s * dr[0], r0[1] + s * dr[1]];
-            check(r, w[0] + s * (w[1] - w[0]), &mut best);
+            check(r, t0 + s * (t1 - t0), &mut best);
         }
-        check(r1, w[1], &mut best);
-        r0 = r1;
+        check(r1, t1, &mut best);
+        (t0, r0) = (t1, r1);
     }
     Some(best)
+}
+
+/// Both tracks' breakpoints within (`lo`, `hi`) in order (a merge of the two sorted
+/// time lists), then `hi`: between two of them both tracks move linearly.
+fn breakpoints<'a>(
+    a: &'a Track,
+    oa: f64,
+    b: &'a Track,
+    ob: f64,
+    lo: f64,
+    hi: f64,
+) -> impl Iterator<Item = f64> + 'a {
+    let from = |tr: &Track, o: f64| tr.times.partition_point(|&t| t + o <= lo);
+    let (mut i, mut j) = (from(a, oa), from(b, ob));
+    let mut done = false;
+    std::iter::from_fn(move || {
+        let ta = a.times.get(i).map_or(f64::INFINITY, |t| t + oa);
+        let tb = b.times.get(j).map_or(f64::INFINITY, |t| t + ob);
+        let t = ta.min(tb);
+        if t < hi {
+            if ta <= tb {
+                i += 1;
+            } else {
+                j += 1;
+            }
+            return Some(t);
+        }
+        if done {
+            return None;
+        }
+        done = true;
+        Some(hi)
+    })
 }
 
 /// The closest approach over every pair started at `offsets`: (distance m, time s,
@@ -125,7 +160,8 @@ pub fn offsets(tracks: &[Track], separation_m: f64, step_s: f64) -> Vec<f64> {
         let mut o = 0.0;
         while o <= latest {
             let clear = (0..k).all(|j| {
-                closest(&tracks[j], out[j], &tracks[k], o).is_none_or(|(d, _)| d >= separation_m)
+                closest_until(&tracks[j], out[j], &tracks[k], o, separation_m)
+                    .is_none_or(|(d, _)| d >= separation_m)
             });
             if clear {
                 break;

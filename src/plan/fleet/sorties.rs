@@ -15,7 +15,8 @@ use crate::geometry::dist2;
 use crate::request::fleet::Vehicle;
 use crate::request::{FieldError, InvalidRequest, Limits, Mission, Params};
 
-use super::super::{plan_along, CoverageReport, PlanError, PlanResult, Timings, ZigzagResult};
+use super::super::transit::HomeField;
+use super::super::{plan_along_with, CoverageReport, PlanError, PlanResult, Timings, ZigzagResult};
 
 /// The first guess of the planned mission's length over its straight-leg estimate;
 /// each sortie planned corrects it.
@@ -82,6 +83,18 @@ pub fn plan_share(
         band: 0,
         from: share.bands.first().map_or([0.0; 2], |b| b.start),
     };
+    // Every leg runs between home and a point of the share's bands: one arrival field
+    // from home over their box serves them all (per-leg FM² if it is too large).
+    let ends: Vec<[f64; 2]> = share.bands.iter().flat_map(|b| [b.start, b.end]).collect();
+    // Without a battery the one sortie is the single plan from the vehicle's home.
+    let field = match usable.is_finite() {
+        false => None,
+        true => match HomeField::new(&mission.map, &params, limits, vehicle.home, &ends, control) {
+            Ok(f) => Some(f),
+            Err(PlanError::Infeasible(_)) => None,
+            Err(e) => return Err(e),
+        },
+    };
     let mut ratio = FIRST_RATIO;
     let mut out = Vec::new();
     while at.band < n {
@@ -91,10 +104,11 @@ pub fn plan_share(
                 .ok_or_else(|| too_short(vehicle, usable))?;
             let t0 = Instant::now();
             let zz = sortie_zigzag(share, at.band, &cut.bands, base, &params, mission);
-            let plan = plan_along(
+            let plan = plan_along_with(
                 (&mission.map, &mission.area, &params),
                 zz,
                 limits,
+                field.as_ref(),
                 control,
                 t0,
             )?;
