@@ -134,11 +134,12 @@ pub(crate) type Excluded<'a> = (
 pub(crate) fn plan_along(
     scene: (&crate::terrain::Map, &crate::request::AreaPolygon, &Params),
     zz: ZigzagResult,
+    excluded: Option<Excluded<'_>>,
     limits: &Limits,
     control: &Control,
     t0: Instant,
 ) -> Result<PlanResult, PlanError> {
-    plan_along_with(scene, zz, limits, None, control, t0)
+    plan_along_with(scene, zz, excluded, limits, None, control, t0)
 }
 
 /// [`plan_along`] with the legs by descent on `field` when given (one arrival field
