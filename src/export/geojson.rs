@@ -80,6 +80,7 @@ pub fn plan_geojson_with(
         features.extend(super::triggers::photo_features(origin, s, footprints));
     }
     features.extend(super::fleet::fleet_features(origin, r));
+    features.extend(super::fences::geojson_features(origin, r));
     Ok(collection(features, summary))
 }
 

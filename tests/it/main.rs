@@ -14,6 +14,7 @@ mod exclusions;
 mod exports;
 mod fixtures;
 mod fleet;
+mod fleet_legs;
 mod fuzz;
 mod home;
 mod hostile;
