@@ -9,7 +9,7 @@ use crate::control::{elapsed_ms, Control};
 use crate::fmm::{self, DescentSettings, Shape};
 use crate::terrain::Map;
 
-use super::planner::follow_terrain;
+use super::planner::{follow_terrain, within_cells};
 use super::{flight_level_speeds, velocity_2d, Fm2Error, Fm2Path, Fm2Settings, Fm2Timings, Window};
 
 /// Arrival times towards `goal` over a box of columns, at `s.flight_level_m`.
@@ -40,13 +40,7 @@ impl ArrivalField {
         let mask = vec![true; wx * wy];
         let window = columns.with_layers_for(map, &mask, s.flight_level_m);
         let cells = window.shape.len() as u64;
-        if cells > s.max_cells {
-            return Err(Fm2Error::TooLarge {
-                cells,
-                limit: s.max_cells,
-                cell_m: c,
-            });
-        }
+        within_cells(cells, s, c)?;
         control.checkpoint()?;
         let w2 = velocity_2d(&mask, wx, wy, c, s.w_max, &|| control.is_cancelled())?;
         let velocity = elapsed_ms(t);

@@ -134,13 +134,7 @@ pub fn check_window_size(
 ) -> Result<Window, Fm2Error> {
     let columns = Window::around(map, polyline, s.corridor_radius_m + map.cell_size());
     let cells = columns.cells_at_least(map, polyline, s.flight_level_m);
-    if cells > s.max_cells {
-        return Err(Fm2Error::TooLarge {
-            cells,
-            limit: s.max_cells,
-            cell_m: map.cell_size(),
-        });
-    }
+    within_cells(cells, s, map.cell_size())?;
     Ok(columns)
 }
 
@@ -220,13 +214,7 @@ pub fn solve_between(
     let corridor_columns = mask.iter().filter(|m| **m).count();
     let window = columns.with_layers_for(map, &mask, s.flight_level_m);
     let cells = window.shape.len() as u64;
-    if cells > s.max_cells {
-        return Err(Fm2Error::TooLarge {
-            cells,
-            limit: s.max_cells,
-            cell_m: c,
-        });
-    }
+    within_cells(cells, s, c)?;
     control.checkpoint()?;
     let w2 = velocity_2d(&mask, wx, wy, c, s.w_max, &|| control.is_cancelled())?;
     let velocity = elapsed_ms(t);
@@ -494,6 +482,19 @@ fn resample(points: &mut Vec<[f64; 3]>, max_step: f64) {
         out.push(last);
     }
     *points = out;
+}
+
+/// [`Fm2Error::TooLarge`] when a window of `cells` cells (of `cell_m`) is over the
+/// settings' limit.
+pub(super) fn within_cells(cells: u64, s: &Fm2Settings, cell_m: f64) -> Result<(), Fm2Error> {
+    if cells > s.max_cells {
+        return Err(Fm2Error::TooLarge {
+            cells,
+            limit: s.max_cells,
+            cell_m,
+        });
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -125,16 +125,7 @@ pub fn plan_transit(
     let (Some(&first), Some(&last)) = (path.points.first(), path.points.last()) else {
         return Err(PlanError::from(Fm2Error::EmptyZigzag));
     };
-    let over_home = fm2::flight_point(map, home, agl).ok_or_else(|| {
-        PlanError::from_transit(
-            LEG_OUT,
-            Fm2Error::Blocked {
-                what: "start",
-                x: home[0],
-                y: home[1],
-            },
-        )
-    })?;
+    let over_home = over_home(map, home, agl)?;
     let (out, back, radius) = match field.filter(|f| f.over_home == over_home) {
         Some(f) => {
             let mut out = f
@@ -265,16 +256,7 @@ impl HomeField {
         control: &Control,
     ) -> Result<Self, PlanError> {
         let agl = p.transit_agl_m;
-        let over_home = fm2::flight_point(map, home, agl).ok_or_else(|| {
-            PlanError::from_transit(
-                LEG_OUT,
-                Fm2Error::Blocked {
-                    what: "start",
-                    x: home[0],
-                    y: home[1],
-                },
-            )
-        })?;
+        let over_home = over_home(map, home, agl)?;
         let reach_m = ends
             .iter()
             .map(|e| transit_radius(map, home, *e))
@@ -321,4 +303,18 @@ impl HomeField {
         }
         Ok(path)
     }
+}
+
+/// The flight point over home at `agl`, or why there is none (the leg out's start).
+fn over_home(map: &crate::terrain::Map, home: [f64; 2], agl: f64) -> Result<[f64; 3], PlanError> {
+    fm2::flight_point(map, home, agl).ok_or_else(|| {
+        PlanError::from_transit(
+            LEG_OUT,
+            Fm2Error::Blocked {
+                what: "start",
+                x: home[0],
+                y: home[1],
+            },
+        )
+    })
 }
