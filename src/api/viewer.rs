@@ -11,13 +11,17 @@ use axum::Router;
 pub const INDEX_HTML: &str = include_str!("viewer/index.html");
 /// Its script.
 pub const VIEWER_JS: &str = include_str!("viewer/viewer.js");
+/// Its holes and no-fly zones: drawing them, sending them, the uncovered part.
+pub const ZONES_JS: &str = include_str!("viewer/zones.js");
+/// Its fleet panel: each vehicle's colour and its sorties on a timeline.
+pub const FLEET_JS: &str = include_str!("viewer/fleet.js");
 /// Its style sheet.
 pub const VIEWER_CSS: &str = include_str!("viewer/viewer.css");
 
 /// Same-origin only: the page works without internet and cannot leak a plan.
 const CSP: &str = "default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data: blob:; connect-src 'self'; base-uri 'none'; form-action 'none'; frame-ancestors 'none'";
 
-/// `/`, `/viewer/viewer.js` and `/viewer/viewer.css`: outside the OpenAPI
+/// `/` and its scripts and style sheet under `/viewer/`: outside the OpenAPI
 /// document (they are a page, not the API) and never behind the token (the page
 /// asks for it and sends it to /v1 itself).
 pub fn routes<S: Clone + Send + Sync + 'static>() -> Router<S> {
@@ -29,6 +33,14 @@ pub fn routes<S: Clone + Send + Sync + 'static>() -> Router<S> {
         .route(
             "/viewer/viewer.js",
             get(|| async { asset("text/javascript; charset=utf-8", VIEWER_JS) }),
+        )
+        .route(
+            "/viewer/zones.js",
+            get(|| async { asset("text/javascript; charset=utf-8", ZONES_JS) }),
+        )
+        .route(
+            "/viewer/fleet.js",
+            get(|| async { asset("text/javascript; charset=utf-8", FLEET_JS) }),
         )
         .route(
             "/viewer/viewer.css",

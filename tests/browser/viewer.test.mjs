@@ -1,79 +1,25 @@
 // The viewer in a real browser: start the service, load the page in Debian's
-// headless chromium (through playwright-core), plan the built-in example, and check
-// what the page draws and shows against the API's own answer.
+// headless chromium (through playwright-core), plan the built-in example, a hole and a
+// no-fly zone drawn with the mouse, and the fleet example, and check what the page
+// draws and shows against the API's own answer.
 //
 //   node tests/browser/viewer.test.mjs
 //
 // FM2COVER_BIN: the service binary (default: $CARGO_TARGET_DIR or target, then
 // debug/fm2cover, then release/fm2cover). CHROMIUM: the browser (/usr/bin/chromium).
-// BROWSER_OUT: where screenshots go (target/browser). Ends with a PASS or FAIL line;
-// the exit status is 0 only on PASS.
+// BROWSER_OUT: where screenshots go (target/browser). FM2COVER_VIEWER_DIR: serve the
+// page's files from that directory, not the binary (see service.mjs). Ends with a
+// PASS or FAIL line; the exit status is 0 only on PASS.
 
-import { spawn } from 'node:child_process';
-import { existsSync, mkdirSync, mkdtempSync, rmSync } from 'node:fs';
+import { mkdirSync, mkdtempSync, rmSync, readFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
-import { dirname, join, resolve } from 'node:path';
-import { createInterface } from 'node:readline';
-import { fileURLToPath } from 'node:url';
-import { chromium } from 'playwright-core';
+import { join, resolve } from 'node:path';
+import { findBinary, launchBrowser, root, startService, stopService, viewerFromDisk } from './service.mjs';
 
 const started = Date.now();
-const root = resolve(dirname(fileURLToPath(import.meta.url)), '..', '..');
 const out = resolve(process.env.BROWSER_OUT || join(root, 'target', 'browser'));
-const TIMEOUT_MS = 60_000;
+const TIMEOUT_MS = 120_000;
 let serviceChild = null; // stopped on every way out, the time-out included
-
-function findBinary() {
-  if (process.env.FM2COVER_BIN) {
-    const bin = resolve(process.env.FM2COVER_BIN);
-    if (!existsSync(bin)) throw new Error(`FM2COVER_BIN=${bin} does not exist`);
-    return bin;
-  }
-  const targets = [process.env.CARGO_TARGET_DIR, join(root, 'target')].filter(Boolean);
-  for (const t of targets) {
-    for (const profile of ['debug', 'release']) {
-      const candidate = resolve(root, t, profile, 'fm2cover');
-      if (existsSync(candidate)) return candidate;
-    }
-  }
-  throw new Error('no fm2cover binary: run `cargo build` (or set FM2COVER_BIN)');
-}
-
-/** Start the service on a free port; resolves with its base URL once it logs `serving`. */
-function startService(bin) {
-  const child = spawn(bin, ['serve', '--addr', '127.0.0.1:0', '--log-format', 'json'], {
-    env: { ...process.env, RUST_LOG: 'info' },
-    stdio: ['ignore', 'ignore', 'pipe'],
-  });
-  const log = [];
-  const ready = new Promise((ok, fail) => {
-    const timer = setTimeout(() => fail(new Error(`the service did not start:\n${log.join('\n')}`)), 20_000);
-    child.on('error', (e) => fail(new Error(`the service cannot start: ${e.message}`)));
-    child.on('exit', (code) => fail(new Error(`the service exited (${code}):\n${log.join('\n')}`)));
-    createInterface({ input: child.stderr }).on('line', (line) => {
-      log.push(line);
-      if (log.length > 200) log.shift();
-      let entry;
-      try { entry = JSON.parse(line); } catch { return; }
-      const addr = entry.fields && entry.fields.addr;
-      if (entry.fields && entry.fields.message === 'serving' && addr) {
-        clearTimeout(timer);
-        ok(`http://${addr}`);
-      }
-    });
-  });
-  return { child, ready, log };
-}
-
-async function stopService(child) {
-  if (child.pid === undefined || child.exitCode !== null) return child.exitCode;
-  const exited = new Promise((ok) => child.once('exit', (code, signal) => ok(code ?? signal)));
-  child.kill('SIGTERM');
-  const timer = setTimeout(() => child.kill('SIGKILL'), 10_000);
-  const code = await exited;
-  clearTimeout(timer);
-  return code;
-}
 
 const checks = [];
 function check(ok, what, detail = '') {
@@ -103,6 +49,166 @@ async function countPixels(page, id, colour, tolerance = 40) {
   }, [id, colour, tolerance]);
 }
 
+/** World (m) to page coordinates on the example's map, as the page lays it out. */
+async function exampleScreen(page) {
+  await page.evaluate(() => window.scrollTo(0, 0));
+  const wrapBox = await page.locator('#map-wrap').boundingBox();
+  const [ex, ey, pad] = [1180, 870, 10];
+  const s = Math.min((wrapBox.width - 2 * pad) / ex, (wrapBox.height - 2 * pad) / ey);
+  const [ox, oy] = [(wrapBox.width - ex * s) / 2, (wrapBox.height - ey * s) / 2];
+  return { s, at: (x, y) => [wrapBox.x + ox + x * s, wrapBox.y + oy + (ey - y) * s] };
+}
+
+/** Distance from p to the segment ab. */
+function toSegment(p, a, b) {
+  const [dx, dy] = [b[0] - a[0], b[1] - a[1]];
+  const t = Math.max(0, Math.min(1, ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / (dx * dx + dy * dy || 1)));
+  return Math.hypot(p[0] - a[0] - t * dx, p[1] - a[1] - t * dy);
+}
+
+function crosses(a, b, c, d) {
+  const side = (p, q, r) => Math.sign((q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]));
+  return side(a, b, c) * side(a, b, d) < 0 && side(c, d, a) * side(c, d, b) < 0;
+}
+
+function insideRing(p, ring) {
+  let inside = false;
+  for (let i = 0, j = ring.length - 1; i < ring.length; j = i++) {
+    const [a, b] = [ring[i], ring[j]];
+    if ((a[1] > p[1]) !== (b[1] > p[1]) && p[0] < ((b[0] - a[0]) * (p[1] - a[1])) / (b[1] - a[1]) + a[0]) inside = !inside;
+  }
+  return inside;
+}
+
+/** Least distance from a polyline to a polygon (0 when it enters it), by exact segment tests. */
+function lineToPolygon(line, ring) {
+  let best = Infinity;
+  for (let i = 0; i < line.length; i++) {
+    const p = line[i];
+    if (insideRing(p, ring)) return 0;
+    for (let k = 0; k < ring.length; k++) {
+      const [c, d] = [ring[k], ring[(k + 1) % ring.length]];
+      best = Math.min(best, toSegment(p, c, d));
+      if (i > 0) {
+        const a = line[i - 1];
+        if (crosses(a, p, c, d)) return 0;
+        best = Math.min(best, toSegment(c, a, p), toSegment(d, a, p));
+      }
+    }
+  }
+  return best;
+}
+
+/** Draw a hole and a no-fly zone on the example with the mouse, plan, and check what is drawn. */
+async function zonesByClicks(page, base, problems) {
+  await page.click('#load-example');
+  await page.waitForFunction(() => document.body.dataset.state === 'ready' && /built-in example/.test(document.getElementById('scenario-note').textContent));
+  const { at } = await exampleScreen(page);
+  const hole = [[450, 300], [550, 300], [550, 380], [450, 380]];
+  const zone = [[330, 440], [900, 440], [900, 500], [330, 500]];
+  await page.click('#draw-hole');
+  for (const p of hole) await page.mouse.click(...at(...p));
+  await page.keyboard.press('Enter');
+  await page.fill('#f-margin', '20');
+  await page.click('#draw-no-fly');
+  for (const p of zone.slice(0, -1)) await page.mouse.click(...at(...p));
+  await page.mouse.dblclick(...at(...zone[zone.length - 1]));
+  const held = await page.evaluate(() => ({
+    holes: JSON.parse(document.getElementById('zones-box').dataset.holes),
+    noFly: JSON.parse(document.getElementById('zones-box').dataset.noFly),
+  }));
+  // A click lands on a pixel: about 1.4 m on this map.
+  const near = (ring, want) => ring.length === want.length && ring.every((p, i) => Math.hypot(p[0] - want[i][0], p[1] - want[i][1]) < 2);
+  check(held.holes.length === 1 && near(held.holes[0], hole), 'four clicks and Enter draw a hole', JSON.stringify(held.holes));
+  check(held.noFly.length === 1 && near(held.noFly[0].polygon, zone) && held.noFly[0].margin_m === 20,
+    'clicks and a double-click draw a no-fly zone with its margin', JSON.stringify(held.noFly));
+  await page.click('#plan');
+  await page.waitForFunction(() => ['done', 'error'].includes(document.body.dataset.state), null, { timeout: 45_000 });
+  check(await page.evaluate(() => document.body.dataset.state) === 'done', 'the area with a hole and a no-fly zone is planned',
+    `${await page.textContent('#status')} ${await page.textContent('#error')}`);
+  const job = await page.evaluate(() => document.body.dataset.jobId);
+  const result = await (await fetch(`${base}/v1/jobs/${job}/result`)).json();
+  const ex = result.exclusions;
+  check(ex && ex.holes === 1 && ex.no_fly_zones === 1 && near(ex.hole_rings[0], held.holes[0]) && near(ex.zones[0].polygon, held.noFly[0].polygon)
+    && ex.zones[0].margin_m === 20, 'the API planned the hole and the zone the page drew', JSON.stringify(ex && ex.zones.map((z) => z.polygon)));
+  // The path and the waypoints keep the margin from the zone, checked segment by segment here.
+  const ring = ex.zones[0].polygon;
+  const pathGap = lineToPolygon(result.path, ring);
+  const waypointGap = lineToPolygon(result.waypoints.points, ring);
+  check(pathGap >= 20 - 1e-6 && waypointGap >= 20 - 1e-6 && ex.clear_of_no_fly,
+    'the path and its waypoints keep 20 m from the no-fly zone', `path ${pathGap.toFixed(2)} m, waypoints ${waypointGap.toFixed(2)} m`);
+  const drawn = await page.evaluate(() => document.getElementById('map-plan').dataset.uncovered);
+  check(ex.uncovered.length > 0 && drawn === String(ex.uncovered.length), 'every uncovered piece is drawn', `${drawn} of ${ex.uncovered.length} rings, ${ex.uncovered_m2.toFixed(0)} m²`);
+  const yellow = await countPixels(page, 'map-plan', [255, 200, 0], 40);
+  check(yellow.near > 300, 'the uncovered part is drawn in yellow', `${yellow.near} pixels`);
+  const crimson = await countPixels(page, 'map-plan', [142, 14, 60], 40);
+  check(crimson.near > 300, 'the no-fly zone is drawn', `${crimson.near} pixels`);
+  const summary = await page.textContent('#summary');
+  check(summary.includes(`${(ex.covered_m2 / 1e4).toFixed(2)} / ${(ex.uncovered_m2 / 1e4).toFixed(2)} ha`), 'the summary gives the covered and uncovered area',
+    `${(ex.uncovered_m2 / 1e4).toFixed(2)} ha uncovered`);
+  await page.screenshot({ path: join(out, 'viewer-no-fly.png'), fullPage: true });
+  check(problems.length === 0, 'holes and no-fly zones leave the console clean', problems.join('; '));
+}
+
+/** Paste the fleet example, plan it: one colour and one timeline row per vehicle, the sorties' times the API's. */
+async function fleetTimeline(page, base, problems) {
+  const request = readFileSync(join(root, 'examples', 'paper_fleet.json'), 'utf8');
+  await page.click('#toggle-paste');
+  await page.fill('#paste-text', request);
+  await page.click('#paste-apply');
+  await page.waitForFunction(() => document.body.dataset.state === 'ready' && document.getElementById('scenario-note').textContent === 'A pasted request.');
+  const zones = await page.evaluate(() => document.getElementById('zones-box').dataset.noFly);
+  check(zones === '[]', 'a new request drops the zones drawn before', zones);
+  await page.click('#plan');
+  await page.waitForFunction(() => ['done', 'error'].includes(document.body.dataset.state), null, { timeout: 60_000 });
+  check(await page.evaluate(() => document.body.dataset.state) === 'done', 'the fleet example is planned', await page.textContent('#status'));
+  const job = await page.evaluate(() => document.body.dataset.jobId);
+  const { fleet } = await (await fetch(`${base}/v1/jobs/${job}/result`)).json();
+  check(!(await page.isHidden('#fleet-panel')), 'a fleet plan shows the fleet panel');
+  const rows = await page.$$eval('#fleet-timeline .tl-row[data-vehicle]', (rs) => rs.map((r) => {
+    const track = r.querySelector('.tl-track').getBoundingClientRect();
+    return {
+      vehicle: Number(r.dataset.vehicle), colour: r.dataset.colour, left: track.left, width: track.width,
+      bars: Array.from(r.querySelectorAll('.tl-bar')).map((b) => {
+        const box = b.getBoundingClientRect();
+        return { start: Number(b.dataset.startS), time: Number(b.dataset.timeS), colour: b.dataset.colour, left: box.left, width: box.width };
+      }),
+    };
+  }));
+  const colours = new Set(rows.map((r) => r.colour));
+  check(rows.length === fleet.vehicles.length && colours.size === rows.length, 'one timeline row and one colour per vehicle',
+    `${rows.length} rows, ${colours.size} colours, ${fleet.vehicles.length} vehicles`);
+  const total = Math.max(...fleet.vehicles.flatMap((v) => v.sorties.map((s) => s.start_s + s.time_s)));
+  fleet.vehicles.forEach((v, i) => {
+    const row = rows[i];
+    const same = row.bars.length === v.sorties.length && row.bars.every((b, j) => b.start === v.sorties[j].start_s
+      && b.time === v.sorties[j].time_s && b.colour === row.colour);
+    check(same, `vehicle ${i + 1}'s bars are its sorties' take-off and flight times`, `${row.bars.length} bars, ${v.sorties.length} sorties`);
+    // Placed on the time axis: within a pixel and a half of start / total and time / total.
+    const off = Math.max(...row.bars.map((b, j) => Math.max(
+      Math.abs(b.left - row.left - (v.sorties[j].start_s / total) * row.width),
+      Math.abs(b.width - (v.sorties[j].time_s / total) * row.width))));
+    check(off < 1.5, `vehicle ${i + 1}'s bars sit at their times`, `${off.toFixed(2)} px off at most`);
+  });
+  const hex = (c) => [1, 3, 5].map((k) => parseInt(c.slice(k, k + 2), 16));
+  for (const r of rows) {
+    const px = await countPixels(page, 'map-transit', hex(r.colour), 30);
+    check(px.near > 300, `vehicle ${r.vehicle}'s share is drawn in its colour`, `${px.near} ${r.colour} pixels`);
+  }
+  // Picking a sortie: its figures and its mission file.
+  const s = fleet.vehicles[1].sorties[0];
+  await page.click('#fleet-timeline .tl-bar[data-vehicle="2"][data-sortie="1"]');
+  const detail = await page.textContent('#fleet-detail');
+  check(detail.includes('Vehicle 2, sortie 1') && detail.includes(`${s.start_s.toFixed(0)} – ${(s.start_s + s.time_s).toFixed(0)} s`),
+    'a picked sortie shows its take-off and landing', detail.slice(0, 80));
+  const href = await page.getAttribute('#fleet-files a:first-child', 'href');
+  const file = await fetch(`${base}${href}`);
+  check(href.endsWith('format=qgc&vehicle=2&sortie=1') && file.status === 200 && (await file.text()).includes('"mission"'),
+    "the picked sortie's .plan downloads", `${href}: HTTP ${file.status}`);
+  await page.screenshot({ path: join(out, 'viewer-fleet.png'), fullPage: true });
+  check(problems.length === 0, 'the fleet plan leaves the console clean', problems.join('; '));
+}
+
 async function main() {
   mkdirSync(out, { recursive: true });
   const bin = findBinary();
@@ -114,18 +220,10 @@ async function main() {
   try {
     const base = await service.ready;
     console.log(`listening: ${base}`);
-    context = await chromium.launchPersistentContext(profile, {
-      executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
-      headless: true,
-      args: [
-        '--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
-        '--disable-background-networking', '--disable-component-update', '--disable-sync',
-      ],
-      viewport: { width: 1440, height: 900 },
-      deviceScaleFactor: 1,
-    });
+    context = await launchBrowser(profile);
     const page = context.pages()[0] || (await context.newPage());
     page.setDefaultTimeout(30_000);
+    if (await viewerFromDisk(page, base)) console.log(`viewer files: ${process.env.FM2COVER_VIEWER_DIR}`);
 
     // Everything the console or the network says that is wrong.
     const problems = [];
@@ -343,6 +441,9 @@ async function main() {
     const demResult = await (await fetch(`${base}/v1/jobs/${demJob}/result`)).json();
     check(demResult.grid.dem && demResult.grid.dem.crs === 'EPSG:4326', 'the plan ran on the GeoTIFF', JSON.stringify(demResult.grid.dem));
     check(problems.length === 0, 'the GeoTIFF leaves the console clean', problems.join('; '));
+
+    await zonesByClicks(page, base, problems);
+    await fleetTimeline(page, base, problems);
   } finally {
     if (context) await context.close().catch(() => {});
     rmSync(profile, { recursive: true, force: true });

@@ -35,6 +35,16 @@ async fn the_viewer_and_its_assets_come_from_the_binary_and_load_nothing_from_el
             fm2cover::api::viewer::VIEWER_JS,
         ),
         (
+            "/viewer/zones.js",
+            "text/javascript",
+            fm2cover::api::viewer::ZONES_JS,
+        ),
+        (
+            "/viewer/fleet.js",
+            "text/javascript",
+            fm2cover::api::viewer::FLEET_JS,
+        ),
+        (
             "/viewer/viewer.css",
             "text/css",
             fm2cover::api::viewer::VIEWER_CSS,
@@ -56,6 +66,8 @@ async fn the_viewer_and_its_assets_come_from_the_binary_and_load_nothing_from_el
     for (name, text) in [
         ("index.html", fm2cover::api::viewer::INDEX_HTML),
         ("viewer.js", fm2cover::api::viewer::VIEWER_JS),
+        ("zones.js", fm2cover::api::viewer::ZONES_JS),
+        ("fleet.js", fm2cover::api::viewer::FLEET_JS),
         ("viewer.css", fm2cover::api::viewer::VIEWER_CSS),
     ] {
         for needle in ["http://", "https://", "//cdn", "@import", "url("] {
@@ -72,7 +84,13 @@ async fn the_viewer_stays_open_when_a_token_guards_the_api() {
         ..Config::default()
     })
     .await;
-    for open in ["/", "/viewer/viewer.js", "/viewer/viewer.css"] {
+    for open in [
+        "/",
+        "/viewer/viewer.js",
+        "/viewer/zones.js",
+        "/viewer/fleet.js",
+        "/viewer/viewer.css",
+    ] {
         assert_eq!(app.get(open).await.status(), StatusCode::OK, "{open}");
     }
     let r = app

@@ -26,6 +26,8 @@
     stale: false, // the inputs changed since the result
     token: sessionStorage.getItem('fm2cover-token') || '',
   };
+  // The holes and no-fly zones (zones.js) and the fleet panel (fleet.js), made in init.
+  let zones = null, fleet = null;
 
   // ---------------------------------------------------------------- API
 
@@ -187,6 +189,7 @@
     state.terrain = data;
     state.grad = gradients(data);
     state.area = areaOf(request);
+    zones.load(request);
     state.areaSpecEdited = false;
     state.drawing = false;
     clearResult();
@@ -267,7 +270,7 @@
       delete req.params.camera;
     }
     if (bad.length) throw new Problem({ title: 'Check the settings', errors: bad });
-    return req;
+    return zones.apply(req);
   }
 
   const round = (v) => Math.round(v * 100) / 100;
@@ -404,6 +407,7 @@
 
   function clearResult() {
     $('survey-box').hidden = true;
+    fleet.show(null);
     stopPolling();
     state.result = null;
     state.ground = null;
@@ -460,7 +464,7 @@
     ].concat(r.transit ? [
       ['Transit out / back', `${fmt(r.transit.out_m, 1)} / ${fmt(r.transit.back_m, 1)} m`],
       ['Mission length', `${fmt(r.mission_length_m, 1)} m`],
-    ] : []).concat(fleetRows(r.fleet))));
+    ] : []).concat(fleetRows(r.fleet), zones.rows(r.exclusions))));
     for (const row of document.querySelectorAll('#de-table tbody tr')) {
       const stat = r.de[row.dataset.row];
       for (const td of row.querySelectorAll('td')) {
@@ -470,15 +474,16 @@
       }
     }
     showSurvey(r.survey);
+    fleet.show(r);
     $('de-note').textContent = `${r.de.evaluations} evaluations: population ${r.de.population} × ${r.de.generations} generations, seed ${r.de.seed}.`
       + (r.transit ? ' With a home, the costs are of the whole mission: Ct plus both transit legs in the plane.' : '');
     setDownloads(r);
     draw();
   }
 
-  /** A fleet's split and each vehicle's timeline: its bands, then each sortie's
-   * take-off and landing (s after the fleet's start), in its colour. */
-  const FLEET = ['#1f77b4', '#d62728', '#2ca02c', '#ff7f0e', '#9467bd', '#8c564b', '#e377c2', '#17becf'];
+  /** A fleet's split in the summary: the bound, the closest approach, each vehicle's
+   * bands and sorties' take-off and landing (s after the fleet's start). The map and
+   * the timeline are fleet.js's. */
   function fleetRows(f) {
     if (!f) return [];
     const rows = [
@@ -490,23 +495,6 @@
       rows.push([`Vehicle ${i + 1} (bands ${v.bands[0]}–${v.bands[1]})`, `${v.sorties.length} sorties, s: ${spans}`]);
     });
     return rows;
-  }
-
-  /** A fleet's sorties, legs included, each in its vehicle's colour; homes as dots. */
-  function drawFleet(ctx, f) {
-    f.vehicles.forEach((v, i) => {
-      const colour = FLEET[i % FLEET.length];
-      for (const s of v.sorties) {
-        polyline(ctx, s.transit.out.concat(s.path, s.transit.back), false);
-        ctx.setLineDash([]);
-        ctx.strokeStyle = colour;
-        ctx.lineWidth = 2.2;
-        ctx.stroke();
-      }
-      const [hx, hy] = toScreen(v.home);
-      ctx.fillStyle = colour; ctx.strokeStyle = '#111'; ctx.lineWidth = 2;
-      ctx.beginPath(); ctx.arc(hx, hy, 6, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
-    });
   }
 
   /** The survey's camera, GSD, overlaps and photos in the side panel. */
@@ -768,7 +756,7 @@
   function drawTransit() {
     const ctx = context('map-transit');
     const r = state.result;
-    if (r && !state.stale && r.fleet) drawFleet(ctx, r.fleet);
+    if (r && !state.stale && r.fleet) fleet.drawMap(ctx, r.fleet);
     const t = r && !state.stale && r.transit;
     if (!t) return;
     ctx.lineJoin = 'round';
@@ -828,6 +816,7 @@
       ctx.lineWidth = 2;
       ctx.stroke();
     }
+    zones.drawPlan(ctx);
     const r = state.result;
     if (r && !state.stale) {
       polyline(ctx, r.zigzag, false);
@@ -871,7 +860,8 @@
   function drawPath() {
     const ctx = context('map-path');
     const r = state.result;
-    if (!r || state.stale || !state.ground) return;
+    // A fleet's top-level path joins every vehicle's survey: fleet.js draws each share instead.
+    if (!r || state.stale || !state.ground || r.fleet) return;
     const level = r.flight_level.target_m;
     const range = errorRange();
     ctx.lineJoin = 'round';
@@ -927,8 +917,9 @@
       ctx.lineWidth = 1.5;
       ctx.beginPath(); ctx.arc(x, y, 4, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
     }
+    zones.drawUi(ctx);
     const r = state.result;
-    if (r && !state.stale && r.path.length) {
+    if (r && !state.stale && r.path.length && !r.fleet) {
       const [sx, sy] = toScreen(r.path[0]);
       ctx.fillStyle = '#2ca25f'; ctx.strokeStyle = '#111'; ctx.lineWidth = 2;
       ctx.beginPath(); ctx.arc(sx, sy, 6, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
@@ -1171,6 +1162,7 @@
   /** The shown result belongs to other inputs: dim it and withhold its files. */
   function markStale() {
     document.querySelector('.results').classList.toggle('stale', state.stale);
+    $('fleet-panel').classList.toggle('stale', state.stale);
     if (state.stale) {
       setDownloads(null);
       $('dl-note').textContent = 'The area or the settings changed: plan again to download.';
@@ -1179,6 +1171,7 @@
 
   function startDrawing() {
     if (!state.view) return;
+    if (state.zoneDrawing) zones.finish(true);
     state.drawing = !state.drawing;
     if (state.drawing) {
       state.area = [];
@@ -1208,6 +1201,7 @@
   function onMapDown(event) {
     if (!state.view || event.button !== 0) return;
     if (state.drawObstacle) return obstacleDown(event);
+    if (state.zoneDrawing) return zones.down(event);
     const [sx, sy] = pointer(event);
     if (state.drawing) {
       const p = clampToMap(toWorld(sx, sy));
@@ -1243,7 +1237,7 @@
     } else if (state.drag >= 0) {
       state.area[state.drag] = clampToMap(w);
       areaChanged();
-    } else if (state.drawing) {
+    } else if (state.drawing || state.zoneDrawing) {
       state.hover = clampToMap(w);
       drawUi();
     }
@@ -1493,6 +1487,13 @@
   // ---------------------------------------------------------------- wiring
 
   function init() {
+    const shared = {
+      state, $, toScreen, toWorld, pointer, clampToMap, polyline, invalidate, draw, drawUi,
+      finishDrawing, fmt, round, pairs, niceStep, download,
+    };
+    zones = window.Fm2coverZones(shared);
+    fleet = window.Fm2coverFleet(shared);
+    zones.init();
     $('token').value = state.token;
     $('token').addEventListener('change', () => {
       state.token = $('token').value.trim();
@@ -1541,8 +1542,12 @@
     wrap.addEventListener('mousemove', onMapMove);
     wrap.addEventListener('mouseleave', () => { $('cursor').textContent = ''; state.hover = null; if (state.view) drawUi(); });
     window.addEventListener('mouseup', onMapUp);
-    wrap.addEventListener('dblclick', (e) => { if (state.drawing) { e.preventDefault(); finishDrawing(); } });
+    wrap.addEventListener('dblclick', (e) => {
+      if (state.drawing) { e.preventDefault(); finishDrawing(); }
+      if (state.zoneDrawing) { e.preventDefault(); zones.finish(); }
+    });
     document.addEventListener('keydown', (e) => {
+      if (state.zoneDrawing && !e.target.closest('input, textarea')) return zones.key(e);
       if (!state.drawing || e.target.closest('input, textarea')) return;
       if (e.key === 'Enter' || e.key === 'Escape') finishDrawing();
       if (e.key === 'Backspace') { e.preventDefault(); undoVertex(); }
