@@ -1299,7 +1299,8 @@
   const NO_FLY_TOP_M = 100000;
 
   function replanButtons() {
-    const ok = !!(state.result && !state.stale && state.result.path.length);
+    // A fleet's top-level path is every vehicle's survey joined: no one UAV flies it.
+    const ok = !!(state.result && !state.stale && state.result.path.length && !state.result.fleet);
     $('draw-obstacle').disabled = !ok;
     $('replan').disabled = !ok || !state.obstacles.length;
     $('clear-obstacles').disabled = !state.obstacles.length;
@@ -1361,7 +1362,10 @@
     clearError();
     const r = state.result;
     if (!r || !state.obstacles.length) return;
-    const body = currentRequest();
+    // The plan's own fields that a replan takes (not a fleet's, say).
+    const { map, area, params, no_fly: noFly } = currentRequest();
+    const body = { map, area, params };
+    if (noFly) body.no_fly = noFly;
     body.alpha_deg = r.alpha_deg;
     body.position = r.path[replanFrom(r.path)];
     body.obstacles = state.obstacles.map((polygon) => ({ polygon, top_m: NO_FLY_TOP_M }));
