@@ -201,6 +201,16 @@ async function fleetTimeline(page, base, problems) {
   const detail = await page.textContent('#fleet-detail');
   check(detail.includes('Vehicle 2, sortie 1') && detail.includes(`${s.start_s.toFixed(0)} – ${(s.start_s + s.time_s).toFixed(0)} s`),
     'a picked sortie shows its take-off and landing', detail.slice(0, 80));
+  await page.waitForFunction(() => /vehicle 2, sortie 1/.test(document.getElementById('profile-of').textContent));
+  const sortieProfile = await countPixels(page, 'profile', [192, 57, 43], 60);
+  check(sortieProfile.near > 300, "the profile shows the picked sortie's survey path", `${sortieProfile.near} pixels`);
+  const marked = await page.evaluate(() => {
+    const c = document.getElementById('profile'), b = c.getBoundingClientRect();
+    c.dispatchEvent(new MouseEvent('mousemove', { clientX: b.left + b.width * 0.95, clientY: b.top + b.height * 0.4, bubbles: true }));
+    return Number(c.dataset.marker);
+  });
+  // Near the right end: near the end of the sortie's path (the joined path has ten times the points).
+  check(marked > 0.5 * s.path.length && marked < s.path.length, "hovering it picks a point of the sortie's path", `point ${marked} of ${s.path.length}`);
   const href = await page.getAttribute('#fleet-files a:first-child', 'href');
   const file = await fetch(`${base}${href}`);
   check(href.endsWith('format=qgc&vehicle=2&sortie=1') && file.status === 200 && (await file.text()).includes('"mission"'),

@@ -8,6 +8,8 @@
 window.Fm2coverFleet = (v) => {
   const { state, $ } = v;
   state.fleetPick = null; // { vehicle, sortie } (0-based; sortie null for the whole vehicle)
+  let grounds = new Map(); // 'vehicle/sortie' → the ground under the sortie's survey path
+  const FIG = "(the paper's Fig. 11)";
 
   const COLOURS = ['#1f77b4', '#d62728', '#2ca02c', '#ff7f0e', '#9467bd', '#8c564b', '#e377c2', '#17becf'];
   const colour = (i) => COLOURS[i % COLOURS.length];
@@ -75,6 +77,10 @@ window.Fm2coverFleet = (v) => {
   function show(r) {
     const f = r && r.fleet;
     state.fleetPick = null;
+    grounds = new Map();
+    if (!f) $('profile-of').textContent = FIG;
+    // The map's lines are the vehicles' colours, not the height error.
+    $('err-bar').parentElement.hidden = !!f;
     $('fleet-panel').hidden = !f;
     const tl = $('fleet-timeline');
     tl.replaceChildren();
@@ -102,8 +108,35 @@ window.Fm2coverFleet = (v) => {
   function pick(i, j) {
     const p = state.fleetPick;
     state.fleetPick = p && p.vehicle === i && p.sortie === j ? null : { vehicle: i, sortie: j };
+    state.marker = null;
     detail();
     v.draw();
+    if (state.fleetPick && j !== null) groundOf(i, j);
+  }
+
+  /** The ground under a sortie's survey path, as the planner measures it, for the profile. */
+  async function groundOf(i, j) {
+    const key = `${i}/${j}`, r = state.result;
+    if (grounds.has(key)) return;
+    const path = r.fleet.vehicles[i].sorties[j].path;
+    try {
+      const { data } = await v.api('POST', '/v1/terrain', { map: state.request.map, points: path.map((p) => [p[0], p[1]]) });
+      if (state.result !== r) return;
+      grounds.set(key, data.ground_m);
+      v.drawProfile();
+    } catch (_) {
+      // Without the ground the profile keeps the joined path.
+    }
+  }
+
+  /** The picked sortie's survey path and the ground under it, once fetched. */
+  function profile() {
+    const p = state.fleetPick, r = state.result;
+    if (!r || !r.fleet) return null;
+    const ground = p && p.sortie !== null && grounds.get(`${p.vehicle}/${p.sortie}`);
+    $('profile-of').textContent = ground ? `(vehicle ${p.vehicle + 1}, sortie ${p.sortie + 1}: its survey path)`
+      : "(every vehicle's survey joined; pick a sortie for its own)";
+    return ground ? { path: r.fleet.vehicles[p.vehicle].sorties[p.sortie].path, ground } : null;
   }
 
   /** The picked vehicle's or sortie's figures, and its mission files. */
@@ -202,5 +235,5 @@ window.Fm2coverFleet = (v) => {
     });
   }
 
-  return { colour, show, drawMap, detail };
+  return { colour, show, drawMap, detail, profile };
 };

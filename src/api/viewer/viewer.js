@@ -929,7 +929,7 @@
     }
     drawReplan(ctx);
     if (state.marker != null && r) {
-      const [mx, my] = toScreen(r.path[state.marker]);
+      const [mx, my] = toScreen(profiled().path[state.marker]);
       ctx.strokeStyle = '#111'; ctx.lineWidth = 2;
       ctx.beginPath(); ctx.arc(mx, my, 8, 0, 2 * Math.PI); ctx.stroke();
       ctx.strokeStyle = '#fff'; ctx.lineWidth = 1;
@@ -955,6 +955,11 @@
     return out;
   }
 
+  /** The path the profile shows: a fleet's picked sortie, or the result's path. */
+  function profiled() {
+    return fleet.profile() || { path: state.result.path, ground: state.ground };
+  }
+
   function drawProfile() {
     const c = $('profile');
     const dpr = window.devicePixelRatio || 1;
@@ -974,7 +979,8 @@
       state.profile = null;
       return;
     }
-    const P = r.path, G = state.ground, level = r.flight_level.target_m;
+    const { path: P, ground: G } = profiled();
+    const level = r.flight_level.target_m;
     const dist = [0];
     for (let i = 1; i < P.length; i++) {
       const a = P[i - 1], b = P[i];
@@ -1493,7 +1499,7 @@
   function init() {
     const shared = {
       state, $, toScreen, toWorld, pointer, clampToMap, polyline, invalidate, draw, drawUi,
-      finishDrawing, fmt, round, pairs, niceStep, download,
+      finishDrawing, fmt, round, pairs, niceStep, download, api, drawProfile,
     };
     zones = window.Fm2coverZones(shared);
     fleet = window.Fm2coverFleet(shared);
