@@ -1361,7 +1361,21 @@
       run += Math.hypot(path[k][0] - path[k - 1][0], path[k][1] - path[k - 1][1]);
       k -= 1;
     }
-    return k;
+    // The replan measures the UAV against the zigzag, which the path leaves at turns
+    // and on the connections between cells round a no-fly zone: go back to where
+    // the path flies a band, 30 m or more from its ends.
+    const bands = state.result.bands || [];
+    const onBand = (p) => bands.some((b) => toSegment(p, b.start, b.end) < 5
+      && Math.hypot(p[0] - b.start[0], p[1] - b.start[1]) > 30 && Math.hypot(p[0] - b.end[0], p[1] - b.end[1]) > 30);
+    let j = k;
+    while (j > 0 && !onBand(path[j])) j -= 1;
+    return onBand(path[j]) ? j : k;
+  }
+
+  function toSegment(p, a, b) {
+    const dx = b[0] - a[0], dy = b[1] - a[1];
+    const t = Math.max(0, Math.min(1, ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / (dx * dx + dy * dy || 1)));
+    return Math.hypot(p[0] - a[0] - t * dx, p[1] - a[1] - t * dy);
   }
 
   async function replan() {
