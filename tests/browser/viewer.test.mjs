@@ -140,7 +140,7 @@ async function zonesByClicks(page, base, problems) {
   const drawn = await page.evaluate(() => document.getElementById('map-plan').dataset.uncovered);
   check(ex.uncovered.length > 0 && drawn === String(ex.uncovered.length), 'every uncovered piece is drawn', `${drawn} of ${ex.uncovered.length} rings, ${ex.uncovered_m2.toFixed(0)} m²`);
   const yellow = await countPixels(page, 'map-plan', [255, 200, 0], 40);
-  check(yellow.near > 300, 'the uncovered part is drawn in yellow', `${yellow.near} pixels`);
+  check(yellow.near > 300, 'the uncovered part is drawn, yellow hatched', `${yellow.near} pixels`);
   const crimson = await countPixels(page, 'map-plan', [142, 14, 60], 40);
   check(crimson.near > 300, 'the no-fly zone is drawn', `${crimson.near} pixels`);
   const summary = await page.textContent('#summary');

@@ -11,7 +11,7 @@ window.Fm2coverZones = (v) => {
   state.zoneDrawing = null; // 'hole' or 'no_fly' while one is drawn
   state.zoneDraft = [];
 
-  const HOLE = '#24384f', NO_FLY = '#8e0e3c', UNCOVERED = 'rgba(255, 200, 0, 0.62)';
+  const HOLE = '#24384f', NO_FLY = '#8e0e3c', UNCOVERED = 'rgba(255, 200, 0, 0.3)';
   const R = 6378137, K = Math.PI / 180;
 
   /** Lon/lat to metres in the map's frame, for drawing (the request keeps lon/lat). */
@@ -155,6 +155,22 @@ window.Fm2coverZones = (v) => {
   /** The margin a zone keeps (m): its own, or the planner's default of one cell. */
   const marginOf = (z) => (z.margin_m != null ? z.margin_m : (state.terrain ? state.terrain.cell_size_m : 0));
 
+  /** Diagonal stripes over the uncovered fill: apart from the path's pale yellow. */
+  let tile = null;
+  function stripes(ctx) {
+    if (!tile) {
+      tile = document.createElement('canvas');
+      tile.width = tile.height = 8;
+      const t = tile.getContext('2d');
+      t.strokeStyle = 'rgba(255, 200, 0, 0.95)';
+      t.lineWidth = 2.5;
+      t.beginPath();
+      for (const o of [-8, 0, 8]) { t.moveTo(o, 8); t.lineTo(o + 8, 0); }
+      t.stroke();
+    }
+    return ctx.createPattern(tile, 'repeat');
+  }
+
   /** Under the path: the uncovered part (from the result), the holes, the zones with their margins. */
   function drawPlan(ctx) {
     const r = state.result, ex = r && !state.stale && r.exclusions;
@@ -170,6 +186,8 @@ window.Fm2coverZones = (v) => {
         drawn++;
       }
       ctx.fillStyle = UNCOVERED;
+      ctx.fill('evenodd');
+      ctx.fillStyle = stripes(ctx);
       ctx.fill('evenodd');
     }
     $('map-plan').dataset.uncovered = String(drawn);
