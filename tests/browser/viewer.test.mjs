@@ -146,6 +146,8 @@ async function zonesByClicks(page, base, problems) {
   const summary = await page.textContent('#summary');
   check(summary.includes(`${(ex.covered_m2 / 1e4).toFixed(2)} / ${(ex.uncovered_m2 / 1e4).toFixed(2)} ha`), 'the summary gives the covered and uncovered area',
     `${(ex.uncovered_m2 / 1e4).toFixed(2)} ha uncovered`);
+  const widths = await page.evaluate(() => [document.documentElement.scrollWidth, window.innerWidth]);
+  check(widths[0] <= widths[1], 'the zones\' figures fit the window\'s width', `${widths[0]} of ${widths[1]} px`);
   await page.screenshot({ path: join(out, 'viewer-no-fly.png'), fullPage: true });
   check(problems.length === 0, 'holes and no-fly zones leave the console clean', problems.join('; '));
 }
@@ -215,6 +217,8 @@ async function fleetTimeline(page, base, problems) {
   const file = await fetch(`${base}${href}`);
   check(href.endsWith('format=qgc&vehicle=2&sortie=1') && file.status === 200 && (await file.text()).includes('"mission"'),
     "the picked sortie's .plan downloads", `${href}: HTTP ${file.status}`);
+  const widths = await page.evaluate(() => [document.documentElement.scrollWidth, window.innerWidth]);
+  check(widths[0] <= widths[1], 'the fleet panel and summary fit the window\'s width', `${widths[0]} of ${widths[1]} px`);
   await page.screenshot({ path: join(out, 'viewer-fleet.png'), fullPage: true });
   check(problems.length === 0, 'the fleet plan leaves the console clean', problems.join('; '));
 }

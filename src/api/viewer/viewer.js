@@ -482,17 +482,17 @@
   }
 
   /** A fleet's split in the summary: the bound, the closest approach, each vehicle's
-   * bands and sorties' take-off and landing (s after the fleet's start). The map and
-   * the timeline are fleet.js's. */
+   * bands, sorties and flight time. The map and the timeline are fleet.js's. */
   function fleetRows(f) {
     if (!f) return [];
     const rows = [
-      ['Longest mission / bound', `${fmt(f.longest_estimate_s, 0)} / ${fmt(f.lower_bound_s, 0)} s (× ${fmt(f.bound_ratio, 3)})`],
+      ['Longest / bound', `${fmt(f.longest_estimate_s, 0)} / ${fmt(f.lower_bound_s, 0)} s`],
+      ['Over the bound', `× ${fmt(f.bound_ratio, 3)}`],
     ];
     if (f.closest_approach) rows.push(['Closest approach', `${fmt(f.closest_approach.distance_m, 1)} m`]);
+    // Each sortie's take-off and landing are on the fleet panel's timeline.
     f.vehicles.forEach((v, i) => {
-      const spans = v.sorties.map((s) => `${fmt(s.start_s, 0)}–${fmt(s.start_s + s.time_s, 0)}`).join(', ');
-      rows.push([`Vehicle ${i + 1} (bands ${v.bands[0]}–${v.bands[1]})`, `${v.sorties.length} sorties, s: ${spans}`]);
+      rows.push([`Vehicle ${i + 1}: bands`, `${v.bands[0]}–${v.bands[1]} (${v.sorties.length} sorties)`]);
     });
     return rows;
   }

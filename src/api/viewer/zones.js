@@ -13,6 +13,7 @@ window.Fm2coverZones = (v) => {
 
   const HOLE = '#24384f', NO_FLY = '#8e0e3c', UNCOVERED = 'rgba(255, 200, 0, 0.3)';
   const R = 6378137, K = Math.PI / 180;
+  const NOTE = $('zones-note').textContent;
 
   /** Lon/lat to metres in the map's frame, for drawing (the request keeps lon/lat). */
   function local(ring, o) {
@@ -48,6 +49,7 @@ window.Fm2coverZones = (v) => {
     }
     state.zoneDrawing = null;
     state.zoneDraft = [];
+    $('zones-note').textContent = NOTE;
     buttons();
   }
 
