@@ -192,6 +192,10 @@ async function fleetTimeline(page, base, problems) {
       Math.abs(b.width - (v.sorties[j].time_s / total) * row.width))));
     check(off < 1.5, `vehicle ${i + 1}'s bars sit at their times`, `${off.toFixed(2)} px off at most`);
   });
+  const mark = await page.$eval('#fleet-timeline .tl-approach', (m) => ({ time: Number(m.dataset.timeS), left: m.getBoundingClientRect().left }));
+  const a = fleet.closest_approach;
+  const markOff = Math.abs(mark.left - rows[0].left - (a.time_s / total) * rows[0].width);
+  check(mark.time === a.time_s && markOff < 1.5, 'the closest approach is marked at its time', `${a.distance_m.toFixed(1)} m at ${a.time_s.toFixed(0)} s, ${markOff.toFixed(2)} px off`);
   const hex = (c) => [1, 3, 5].map((k) => parseInt(c.slice(k, k + 2), 16));
   for (const r of rows) {
     const px = await countPixels(page, 'map-transit', hex(r.colour), 30);

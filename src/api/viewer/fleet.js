@@ -45,6 +45,17 @@ window.Fm2coverFleet = (v) => {
     return row;
   }
 
+  /** The vehicles' closest approach (with the take-off offsets): a line across the rows. */
+  function approach(a, total) {
+    const m = el('span', 'tl-approach');
+    // The tracks start after the label column and its gap (see viewer.css).
+    m.style.left = `calc(198px + (100% - 198px) * ${a.time_s / total})`;
+    m.dataset.timeS = String(a.time_s);
+    m.title = `Closest approach: vehicles ${a.vehicles[0]} and ${a.vehicles[1]}, ${v.fmt(a.distance_m, 1)} m apart at ${v.fmt(a.time_s, 0)} s`;
+    m.append(el('span', null, `${v.fmt(a.distance_m, 1)} m`));
+    return m;
+  }
+
   /** One sortie's bar: leg out, survey, leg back, in proportion to their lengths. */
   function bar(veh, i, s, j, total) {
     const b = el('button', 'tl-bar');
@@ -102,6 +113,7 @@ window.Fm2coverFleet = (v) => {
       row.append(label, track);
       tl.append(row);
     });
+    if (f.closest_approach) tl.append(approach(f.closest_approach, total));
     detail();
   }
 
