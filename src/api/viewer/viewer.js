@@ -26,6 +26,8 @@
     stale: false, // the inputs changed since the result
     token: sessionStorage.getItem('fm2cover-token') || '',
   };
+  // The holes and no-fly zones (zones.js) and the fleet panel (fleet.js), made in init.
+  let zones = null, fleet = null;
 
   // ---------------------------------------------------------------- API
 
@@ -187,6 +189,7 @@
     state.terrain = data;
     state.grad = gradients(data);
     state.area = areaOf(request);
+    zones.load(request);
     state.areaSpecEdited = false;
     state.drawing = false;
     clearResult();
@@ -267,7 +270,7 @@
       delete req.params.camera;
     }
     if (bad.length) throw new Problem({ title: 'Check the settings', errors: bad });
-    return req;
+    return zones.apply(req);
   }
 
   const round = (v) => Math.round(v * 100) / 100;
@@ -404,6 +407,7 @@
 
   function clearResult() {
     $('survey-box').hidden = true;
+    fleet.show(null);
     stopPolling();
     state.result = null;
     state.ground = null;
@@ -460,7 +464,7 @@
     ].concat(r.transit ? [
       ['Transit out / back', `${fmt(r.transit.out_m, 1)} / ${fmt(r.transit.back_m, 1)} m`],
       ['Mission length', `${fmt(r.mission_length_m, 1)} m`],
-    ] : []).concat(fleetRows(r.fleet))));
+    ] : []).concat(fleetRows(r.fleet), zones.rows(r.exclusions))));
     for (const row of document.querySelectorAll('#de-table tbody tr')) {
       const stat = r.de[row.dataset.row];
       for (const td of row.querySelectorAll('td')) {
@@ -470,43 +474,27 @@
       }
     }
     showSurvey(r.survey);
+    fleet.show(r);
     $('de-note').textContent = `${r.de.evaluations} evaluations: population ${r.de.population} × ${r.de.generations} generations, seed ${r.de.seed}.`
       + (r.transit ? ' With a home, the costs are of the whole mission: Ct plus both transit legs in the plane.' : '');
     setDownloads(r);
     draw();
   }
 
-  /** A fleet's split and each vehicle's timeline: its bands, then each sortie's
-   * take-off and landing (s after the fleet's start), in its colour. */
-  const FLEET = ['#1f77b4', '#d62728', '#2ca02c', '#ff7f0e', '#9467bd', '#8c564b', '#e377c2', '#17becf'];
+  /** A fleet's split in the summary: the bound, the closest approach, each vehicle's
+   * bands, sorties and flight time. The map and the timeline are fleet.js's. */
   function fleetRows(f) {
     if (!f) return [];
     const rows = [
-      ['Longest mission / bound', `${fmt(f.longest_estimate_s, 0)} / ${fmt(f.lower_bound_s, 0)} s (× ${fmt(f.bound_ratio, 3)})`],
+      ['Longest / bound', `${fmt(f.longest_estimate_s, 0)} / ${fmt(f.lower_bound_s, 0)} s`],
+      ['Over the bound', `× ${fmt(f.bound_ratio, 3)}`],
     ];
     if (f.closest_approach) rows.push(['Closest approach', `${fmt(f.closest_approach.distance_m, 1)} m`]);
+    // Each sortie's take-off and landing are on the fleet panel's timeline.
     f.vehicles.forEach((v, i) => {
-      const spans = v.sorties.map((s) => `${fmt(s.start_s, 0)}–${fmt(s.start_s + s.time_s, 0)}`).join(', ');
-      rows.push([`Vehicle ${i + 1} (bands ${v.bands[0]}–${v.bands[1]})`, `${v.sorties.length} sorties, s: ${spans}`]);
+      rows.push([`Vehicle ${i + 1}: bands`, `${v.bands[0]}–${v.bands[1]} (${v.sorties.length} sorties)`]);
     });
     return rows;
-  }
-
-  /** A fleet's sorties, legs included, each in its vehicle's colour; homes as dots. */
-  function drawFleet(ctx, f) {
-    f.vehicles.forEach((v, i) => {
-      const colour = FLEET[i % FLEET.length];
-      for (const s of v.sorties) {
-        polyline(ctx, s.transit.out.concat(s.path, s.transit.back), false);
-        ctx.setLineDash([]);
-        ctx.strokeStyle = colour;
-        ctx.lineWidth = 2.2;
-        ctx.stroke();
-      }
-      const [hx, hy] = toScreen(v.home);
-      ctx.fillStyle = colour; ctx.strokeStyle = '#111'; ctx.lineWidth = 2;
-      ctx.beginPath(); ctx.arc(hx, hy, 6, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
-    });
   }
 
   /** The survey's camera, GSD, overlaps and photos in the side panel. */
@@ -768,7 +756,7 @@
   function drawTransit() {
     const ctx = context('map-transit');
     const r = state.result;
-    if (r && !state.stale && r.fleet) drawFleet(ctx, r.fleet);
+    if (r && !state.stale && r.fleet) fleet.drawMap(ctx, r.fleet);
     const t = r && !state.stale && r.transit;
     if (!t) return;
     ctx.lineJoin = 'round';
@@ -828,6 +816,7 @@
       ctx.lineWidth = 2;
       ctx.stroke();
     }
+    zones.drawPlan(ctx);
     const r = state.result;
     if (r && !state.stale) {
       polyline(ctx, r.zigzag, false);
@@ -871,7 +860,8 @@
   function drawPath() {
     const ctx = context('map-path');
     const r = state.result;
-    if (!r || state.stale || !state.ground) return;
+    // A fleet's top-level path joins every vehicle's survey: fleet.js draws each share instead.
+    if (!r || state.stale || !state.ground || r.fleet) return;
     const level = r.flight_level.target_m;
     const range = errorRange();
     ctx.lineJoin = 'round';
@@ -927,8 +917,9 @@
       ctx.lineWidth = 1.5;
       ctx.beginPath(); ctx.arc(x, y, 4, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
     }
+    zones.drawUi(ctx);
     const r = state.result;
-    if (r && !state.stale && r.path.length) {
+    if (r && !state.stale && r.path.length && !r.fleet) {
       const [sx, sy] = toScreen(r.path[0]);
       ctx.fillStyle = '#2ca25f'; ctx.strokeStyle = '#111'; ctx.lineWidth = 2;
       ctx.beginPath(); ctx.arc(sx, sy, 6, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
@@ -938,7 +929,7 @@
     }
     drawReplan(ctx);
     if (state.marker != null && r) {
-      const [mx, my] = toScreen(r.path[state.marker]);
+      const [mx, my] = toScreen(profiled().path[state.marker]);
       ctx.strokeStyle = '#111'; ctx.lineWidth = 2;
       ctx.beginPath(); ctx.arc(mx, my, 8, 0, 2 * Math.PI); ctx.stroke();
       ctx.strokeStyle = '#fff'; ctx.lineWidth = 1;
@@ -964,6 +955,11 @@
     return out;
   }
 
+  /** The path the profile shows: a fleet's picked sortie, or the result's path. */
+  function profiled() {
+    return fleet.profile() || { path: state.result.path, ground: state.ground };
+  }
+
   function drawProfile() {
     const c = $('profile');
     const dpr = window.devicePixelRatio || 1;
@@ -983,7 +979,8 @@
       state.profile = null;
       return;
     }
-    const P = r.path, G = state.ground, level = r.flight_level.target_m;
+    const { path: P, ground: G } = profiled();
+    const level = r.flight_level.target_m;
     const dist = [0];
     for (let i = 1; i < P.length; i++) {
       const a = P[i - 1], b = P[i];
@@ -1171,6 +1168,7 @@
   /** The shown result belongs to other inputs: dim it and withhold its files. */
   function markStale() {
     document.querySelector('.results').classList.toggle('stale', state.stale);
+    $('fleet-panel').classList.toggle('stale', state.stale);
     if (state.stale) {
       setDownloads(null);
       $('dl-note').textContent = 'The area or the settings changed: plan again to download.';
@@ -1179,6 +1177,7 @@
 
   function startDrawing() {
     if (!state.view) return;
+    if (state.zoneDrawing) zones.finish(true);
     state.drawing = !state.drawing;
     if (state.drawing) {
       state.area = [];
@@ -1208,6 +1207,7 @@
   function onMapDown(event) {
     if (!state.view || event.button !== 0) return;
     if (state.drawObstacle) return obstacleDown(event);
+    if (state.zoneDrawing) return zones.down(event);
     const [sx, sy] = pointer(event);
     if (state.drawing) {
       const p = clampToMap(toWorld(sx, sy));
@@ -1243,7 +1243,7 @@
     } else if (state.drag >= 0) {
       state.area[state.drag] = clampToMap(w);
       areaChanged();
-    } else if (state.drawing) {
+    } else if (state.drawing || state.zoneDrawing) {
       state.hover = clampToMap(w);
       drawUi();
     }
@@ -1305,7 +1305,8 @@
   const NO_FLY_TOP_M = 100000;
 
   function replanButtons() {
-    const ok = !!(state.result && !state.stale && state.result.path.length);
+    // A fleet's top-level path is every vehicle's survey joined: no one UAV flies it.
+    const ok = !!(state.result && !state.stale && state.result.path.length && !state.result.fleet);
     $('draw-obstacle').disabled = !ok;
     $('replan').disabled = !ok || !state.obstacles.length;
     $('clear-obstacles').disabled = !state.obstacles.length;
@@ -1360,14 +1361,31 @@
       run += Math.hypot(path[k][0] - path[k - 1][0], path[k][1] - path[k - 1][1]);
       k -= 1;
     }
-    return k;
+    // The replan measures the UAV against the zigzag, which the path leaves at turns
+    // and on the connections between cells round a no-fly zone: go back to where
+    // the path flies a band, 30 m or more from its ends.
+    const bands = state.result.bands || [];
+    const onBand = (p) => bands.some((b) => toSegment(p, b.start, b.end) < 5
+      && Math.hypot(p[0] - b.start[0], p[1] - b.start[1]) > 30 && Math.hypot(p[0] - b.end[0], p[1] - b.end[1]) > 30);
+    let j = k;
+    while (j > 0 && !onBand(path[j])) j -= 1;
+    return onBand(path[j]) ? j : k;
+  }
+
+  function toSegment(p, a, b) {
+    const dx = b[0] - a[0], dy = b[1] - a[1];
+    const t = Math.max(0, Math.min(1, ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / (dx * dx + dy * dy || 1)));
+    return Math.hypot(p[0] - a[0] - t * dx, p[1] - a[1] - t * dy);
   }
 
   async function replan() {
     clearError();
     const r = state.result;
     if (!r || !state.obstacles.length) return;
-    const body = currentRequest();
+    // The plan's own fields that a replan takes (not a fleet's, say).
+    const { map, area, params, no_fly: noFly } = currentRequest();
+    const body = { map, area, params };
+    if (noFly) body.no_fly = noFly;
     body.alpha_deg = r.alpha_deg;
     body.position = r.path[replanFrom(r.path)];
     body.obstacles = state.obstacles.map((polygon) => ({ polygon, top_m: NO_FLY_TOP_M }));
@@ -1493,6 +1511,13 @@
   // ---------------------------------------------------------------- wiring
 
   function init() {
+    const shared = {
+      state, $, toScreen, toWorld, pointer, clampToMap, polyline, invalidate, draw, drawUi,
+      finishDrawing, fmt, round, pairs, niceStep, download, api, drawProfile,
+    };
+    zones = window.Fm2coverZones(shared);
+    fleet = window.Fm2coverFleet(shared);
+    zones.init();
     $('token').value = state.token;
     $('token').addEventListener('change', () => {
       state.token = $('token').value.trim();
@@ -1541,8 +1566,12 @@
     wrap.addEventListener('mousemove', onMapMove);
     wrap.addEventListener('mouseleave', () => { $('cursor').textContent = ''; state.hover = null; if (state.view) drawUi(); });
     window.addEventListener('mouseup', onMapUp);
-    wrap.addEventListener('dblclick', (e) => { if (state.drawing) { e.preventDefault(); finishDrawing(); } });
+    wrap.addEventListener('dblclick', (e) => {
+      if (state.drawing) { e.preventDefault(); finishDrawing(); }
+      if (state.zoneDrawing) { e.preventDefault(); zones.finish(); }
+    });
     document.addEventListener('keydown', (e) => {
+      if (state.zoneDrawing && !e.target.closest('input, textarea')) return zones.key(e);
       if (!state.drawing || e.target.closest('input, textarea')) return;
       if (e.key === 'Enter' || e.key === 'Escape') finishDrawing();
       if (e.key === 'Backspace') { e.preventDefault(); undoVertex(); }
