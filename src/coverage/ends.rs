@@ -156,6 +156,33 @@ pub fn zigzag_in_order(
     zz
 }
 
+/// The zigzags at `alpha_deg` entered at either end of band 1 (`flipped` false, then
+/// true), from one layout of the strips: what [`zigzag_in_order`] gives for those two
+/// orders, or `None` for degenerate input.
+pub fn zigzags_both_entries(
+    polygon: &[[f64; 2]],
+    alpha_deg: f64,
+    spacing_m: f64,
+) -> Option<[Zigzag; 2]> {
+    thread_local! {
+        static STRIPS: RefCell<Vec<[f64; 2]>> = const { RefCell::new(Vec::new()) };
+    }
+    let run = |strips: &mut Vec<[f64; 2]>| {
+        let frame = layout(polygon, alpha_deg, spacing_m, strips)?;
+        Some([false, true].map(|f| from_strips(&flipped_frame(&frame, f), strips, alpha_deg)))
+    };
+    STRIPS.with(|cell| match cell.try_borrow_mut() {
+        Ok(mut strips) => {
+            let z = run(&mut strips);
+            if strips.capacity() > 4096 {
+                *strips = Vec::new();
+            }
+            z
+        }
+        Err(_) => run(&mut Vec::new()),
+    })
+}
+
 /// The zigzag flown the other way round: the last band first, each band from its
 /// end to its start. The heading is the last band's direction turned round.
 fn reverse(zz: &mut Zigzag) {
@@ -234,6 +261,14 @@ mod tests {
                         assert!((u[0] * arc.bulge[0] + u[1] * arc.bulge[1] - 1.0).abs() < 1e-9);
                     }
                 }
+            }
+            let both = zigzags_both_entries(&CONCAVE, alpha, 80.0).unwrap();
+            for (z, flipped) in both.iter().zip([false, true]) {
+                let order = FlightOrder {
+                    flipped,
+                    reversed: false,
+                };
+                assert_eq!(*z, zigzag_in_order(&CONCAVE, alpha, 80.0, order));
             }
             // Reversed orders fly the same zigzag: the same Ct, the ends swapped.
             assert_eq!(all[1].cost_m, all[0].cost_m);

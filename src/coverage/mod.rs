@@ -12,7 +12,8 @@ pub mod zigzag;
 pub use breaks::breakpoints;
 pub use clip::outside_length;
 pub use ends::{
-    best_candidate, candidates, mission_estimate, zigzag_in_order, Candidate, FlightOrder,
+    best_candidate, candidates, mission_estimate, zigzag_in_order, zigzags_both_entries, Candidate,
+    FlightOrder,
 };
 pub use footprint::footprint_coverage;
 pub use metrics::{notch_length, strip_coverage};

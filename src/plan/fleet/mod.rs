@@ -3,12 +3,15 @@
 //! vehicle's share cut into sorties ([`sorties`]), and start offsets for the
 //! separation ([`separation`]).
 
+pub mod bound;
 mod report;
 pub mod separation;
 pub mod sorties;
 pub mod split;
 
 use std::time::Instant;
+
+use rayon::prelude::*;
 
 use crate::control::{elapsed_ms, Control, Stage};
 use crate::coverage;
@@ -69,24 +72,32 @@ pub fn plan_fleet(
             ..Timings::default()
         },
     };
+    // The vehicles' shares are independent: planned side by side on the rayon pool,
+    // the first error in band order reported.
+    let results: Vec<Result<Vec<PlannedSortie>, PlanError>> = split
+        .shares
+        .par_iter()
+        .map(|share| {
+            let (bands, heading) = layout.flown(share.first, share.last, share.order);
+            let bands = ShareBands {
+                bands,
+                heading,
+                order: share.order,
+            };
+            sorties::plan_share(
+                mission,
+                &vehicles[share.vehicle],
+                fleet.reserve_fraction,
+                &bands,
+                &base,
+                limits,
+                control,
+            )
+        })
+        .collect();
     let mut planned: Vec<Vec<PlannedSortie>> = vec![Vec::new(); vehicles.len()];
-    for share in &split.shares {
-        let (bands, heading) = layout.flown(share.first, share.last, share.order);
-        let bands = ShareBands {
-            bands,
-            heading,
-            order: share.order,
-        };
-        let v = &vehicles[share.vehicle];
-        planned[share.vehicle] = sorties::plan_share(
-            mission,
-            v,
-            fleet.reserve_fraction,
-            &bands,
-            &base,
-            limits,
-            control,
-        )?;
+    for (share, r) in split.shares.iter().zip(results) {
+        planned[share.vehicle] = r?;
     }
     assemble(mission, fleet, base, &split, planned, control, t0)
 }
@@ -170,6 +181,8 @@ fn assemble(
         longest_estimate_s: split.longest_s,
         lower_bound_s: split.lower_bound_s,
         bound_ratio: split.longest_s / split.lower_bound_s,
+        whole_band_bound_s: split.whole_band_bound_s,
+        whole_band_ratio: split.longest_s / split.whole_band_bound_s,
         longest_mission_s,
         reserve_fraction: fleet.reserve_fraction,
         min_separation_m: fleet.min_separation_m,

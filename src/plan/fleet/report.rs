@@ -22,6 +22,16 @@ pub struct FleetReport {
     pub lower_bound_s: f64,
     /// `longest_estimate_s` over `lower_bound_s` (≥ 1).
     pub bound_ratio: f64,
+    /// A time no split of the bands at α into contiguous groups of whole bands beats,
+    /// whichever vehicle flies which group (s): each group's bands (the shorter of
+    /// their two entries), its turns and the legs to the nearest end of its first
+    /// and last band, at best over the vehicles; the least longest over every split.
+    #[serde(default)]
+    pub whole_band_bound_s: f64,
+    /// `longest_estimate_s` over `whole_band_bound_s` (≥ 1): how far the split is
+    /// from the best whole bands allow.
+    #[serde(default)]
+    pub whole_band_ratio: f64,
     /// The longest vehicle's planned flight, every sortie with its legs in 3D (s).
     pub longest_mission_s: f64,
     /// Fraction of each battery kept back.

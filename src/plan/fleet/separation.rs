@@ -32,9 +32,16 @@ impl Track {
         self.times.last().copied().unwrap_or(0.0)
     }
 
-    /// The position at `t` (s from the track's start), clamped to its ends.
-    fn at(&self, t: f64) -> [f64; 2] {
-        let i = self.times.partition_point(|&x| x <= t);
+    /// The position at `t` (s from the track's start), clamped to its ends, searched
+    /// from breakpoint `*from` on, which must not be past the first breakpoint after
+    /// `t` (the answer for an earlier time is not): a walk along a track then costs
+    /// O(1) a breakpoint.
+    fn at_from(&self, t: f64, from: &mut usize) -> [f64; 2] {
+        let mut i = *from;
+        while i < self.times.len() && self.times[i] <= t {
+            i += 1;
+        }
+        *from = i;
         if i == 0 {
             return self.points[0];
         }
@@ -64,8 +71,11 @@ fn closest_until(a: &Track, oa: f64, b: &Track, ob: f64, floor: f64) -> Option<(
     if lo > hi {
         return None;
     }
-    let rel = |t: f64| {
-        let (p, q) = (a.at(t - oa), b.at(t - ob));
+    // Both walks start at `lo` and only move on.
+    let mut ha = a.times.partition_point(|&x| x <= lo - oa);
+    let mut hb = b.times.partition_point(|&x| x <= lo - ob);
+    let mut rel = |t: f64| {
+        let (p, q) = (a.at_from(t - oa, &mut ha), b.at_from(t - ob, &mut hb));
         [p[0] - q[0], p[1] - q[1]]
     };
     let mut best = (f64::INFINITY, lo);

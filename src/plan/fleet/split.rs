@@ -5,7 +5,7 @@
 
 use std::f64::consts::PI;
 
-use crate::coverage::{zigzag_in_order, Band, FlightOrder, Zigzag};
+use crate::coverage::{zigzags_both_entries, Band, FlightOrder, Zigzag};
 use crate::geometry::dist2;
 use crate::request::fleet::Vehicle;
 
@@ -22,19 +22,13 @@ pub struct Layout {
 impl Layout {
     /// The layout at `alpha_deg`, `None` for degenerate input.
     pub fn new(polygon: &[[f64; 2]], alpha_deg: f64, spacing_m: f64) -> Option<Self> {
-        let zz = |flipped| {
-            let order = FlightOrder {
-                flipped,
-                reversed: false,
-            };
-            zigzag_in_order(polygon, alpha_deg, spacing_m, order)
-        };
-        let zigzags = [zz(false), zz(true)];
+        let zigzags = zigzags_both_entries(polygon, alpha_deg, spacing_m)?;
         if zigzags[0].is_empty() || zigzags[0].bands.len() != zigzags[1].bands.len() {
             return None;
         }
         let prefix = [0, 1].map(|f| {
-            let mut acc = vec![0.0];
+            let mut acc = Vec::with_capacity(zigzags[f].bands.len() + 1);
+            acc.push(0.0);
             for b in &zigzags[f].bands {
                 acc.push(acc.last().copied().unwrap_or(0.0) + b.length());
             }
@@ -53,26 +47,46 @@ impl Layout {
         self.zigzags[0].bands.len()
     }
 
-    fn arc_m(&self) -> f64 {
+    pub(super) fn arc_m(&self) -> f64 {
         PI * 0.5 * self.zigzags[0].spacing_m
     }
 
     /// Bands `first..=last` flown in the best of their four orders from and back to
     /// `home`: (length of bands, turns and both straight legs, the order).
     pub fn group(&self, first: usize, last: usize, home: [f64; 2]) -> (f64, FlightOrder) {
+        self.group_by(first, last, |f, i, end| {
+            let b = &self.zigzags[f].bands[i];
+            dist2(home, if end { b.end } else { b.start })
+        })
+    }
+
+    /// [`Self::group`] with the distances from home looked up in `legs`.
+    fn group_legs(&self, first: usize, last: usize, legs: &Legs) -> (f64, FlightOrder) {
+        self.group_by(first, last, |f, i, end| legs.0[f][2 * i + usize::from(end)])
+    }
+
+    /// [`Self::group`] with `home_to(f, i, end)` the distance from home to band `i`'s
+    /// end (else start) in zigzag `f`.
+    fn group_by(
+        &self,
+        first: usize,
+        last: usize,
+        home_to: impl Fn(usize, usize, bool) -> f64,
+    ) -> (f64, FlightOrder) {
         // Ties (an order and its reverse) go to the shorter first leg, so the first
         // sortie starts sooner.
         let mut best = (f64::INFINITY, f64::INFINITY, FlightOrder::default());
         for order in FlightOrder::ALL {
             let f = usize::from(order.flipped);
-            let bands = &self.zigzags[f].bands;
             let work = self.prefix[f][last + 1] - self.prefix[f][first]
                 + (last - first) as f64 * self.arc_m();
-            let (mut a, mut b) = (bands[first].start, bands[last].end);
-            if order.reversed {
-                std::mem::swap(&mut a, &mut b);
-            }
-            let (out, back) = (dist2(home, a), dist2(b, home));
+            // Out to band `first`'s start and back from band `last`'s end, or the
+            // other way round.
+            let (out, back) = if order.reversed {
+                (home_to(f, last, true), home_to(f, first, false))
+            } else {
+                (home_to(f, first, false), home_to(f, last, true))
+            };
             let total = work + (out + back);
             if total < best.0 || (total == best.0 && out < best.1) {
                 best = (total, out, order);
@@ -99,6 +113,21 @@ impl Layout {
             heading = [s * heading[0], s * heading[1]];
         }
         (bands, heading)
+    }
+}
+
+/// The distances from one home to every band's start and end in both zigzags
+/// (`[f][2 i]` the start, `[f][2 i + 1]` the end): the split's lookups.
+struct Legs([Vec<f64>; 2]);
+
+impl Legs {
+    fn new(layout: &Layout, home: [f64; 2]) -> Self {
+        Self(layout.zigzags.each_ref().map(|z| {
+            z.bands
+                .iter()
+                .flat_map(|b| [dist2(home, b.start), dist2(home, b.end)])
+                .collect()
+        }))
     }
 }
 
@@ -131,6 +160,9 @@ pub struct Split {
     /// of the speeds; or, when longer, the least time any vehicle needs to fly out to
     /// the band farthest from every home, along it and back.
     pub lower_bound_s: f64,
+    /// A bound no split of whole bands into contiguous groups beats, whichever
+    /// vehicle flies which group (s): [`super::bound::whole_band_bound_s`].
+    pub whole_band_bound_s: f64,
 }
 
 /// The vehicles in the order of their homes' offsets across the bands (ties by
@@ -146,39 +178,14 @@ fn vehicle_order(layout: &Layout, vehicles: &[Vehicle]) -> Vec<usize> {
 /// The min–max split of `layout`'s bands among `vehicles`; `None` with fewer bands
 /// than vehicles. O(K·n²) for K vehicles and n bands.
 pub fn split(layout: &Layout, vehicles: &[Vehicle]) -> Option<Split> {
+    let solved = solve(layout, vehicles)?;
     let (n, k) = (layout.bands(), vehicles.len());
-    if k == 0 || n < k {
-        return None;
-    }
-    let order = vehicle_order(layout, vehicles);
-    let time = |v: usize, i: usize, j: usize| {
-        let (m, _) = layout.group(i, j, vehicles[v].home);
-        m / vehicles[v].speed_mps
-    };
-    // best[r][j]: the least longest time of the first r vehicles over bands 0..j;
-    // cut[r][j]: where the r-th vehicle's group begins.
-    let mut best = vec![vec![f64::INFINITY; n + 1]; k + 1];
-    let mut cut = vec![vec![0usize; n + 1]; k + 1];
-    best[0][0] = 0.0;
-    for r in 1..=k {
-        let v = order[r - 1];
-        // The remaining k − r vehicles need a band each.
-        for j in r..=n - (k - r) {
-            for i in (r - 1)..j {
-                let c = best[r - 1][i].max(time(v, i, j - 1));
-                if c < best[r][j] {
-                    best[r][j] = c;
-                    cut[r][j] = i;
-                }
-            }
-        }
-    }
     let mut shares = Vec::with_capacity(k);
     let mut j = n;
     for r in (1..=k).rev() {
-        let i = cut[r][j];
-        let v = order[r - 1];
-        let (m, o) = layout.group(i, j - 1, vehicles[v].home);
+        let i = solved.cut[r * (n + 1) + j];
+        let v = solved.order[r - 1];
+        let (m, o) = layout.group_legs(i, j - 1, &solved.legs[v]);
         shares.push(Share {
             vehicle: v,
             first: i,
@@ -191,9 +198,63 @@ pub fn split(layout: &Layout, vehicles: &[Vehicle]) -> Option<Split> {
     }
     shares.reverse();
     Some(Split {
-        longest_s: best[k][n],
+        longest_s: solved.longest_s,
         lower_bound_s: lower_bound_s(layout, vehicles),
+        whole_band_bound_s: super::bound::whole_band_bound_s(layout, vehicles),
         shares,
+    })
+}
+
+/// The dynamic programme's answer: the vehicles' order, each one's [`Legs`], where
+/// each vehicle's group begins (`cut[r·(n + 1) + j]`: the r-th vehicle's, when the
+/// first r take bands `0..j`) and the least longest time.
+struct Solved {
+    order: Vec<usize>,
+    legs: Vec<Legs>,
+    cut: Vec<usize>,
+    longest_s: f64,
+}
+
+fn solve(layout: &Layout, vehicles: &[Vehicle]) -> Option<Solved> {
+    let (n, k) = (layout.bands(), vehicles.len());
+    if k == 0 || n < k {
+        return None;
+    }
+    let order = vehicle_order(layout, vehicles);
+    let legs: Vec<Legs> = vehicles.iter().map(|v| Legs::new(layout, v.home)).collect();
+    let time = |v: usize, i: usize, j: usize| {
+        let (m, _) = layout.group_legs(i, j, &legs[v]);
+        m / vehicles[v].speed_mps
+    };
+    // best[r][j]: the least longest time of the first r vehicles over bands 0..j;
+    // cut[r][j]: where the r-th vehicle's group begins. Row-major, n + 1 a row.
+    let w = n + 1;
+    let mut best = vec![f64::INFINITY; (k + 1) * w];
+    let mut cut = vec![0usize; (k + 1) * w];
+    best[0] = 0.0;
+    for r in 1..=k {
+        let v = order[r - 1];
+        // The remaining k − r vehicles need a band each.
+        for j in r..=n - (k - r) {
+            for i in (r - 1)..j {
+                let before = best[(r - 1) * w + i];
+                // max(before, ·) cannot beat the best so far: skip the group's time.
+                if before >= best[r * w + j] {
+                    continue;
+                }
+                let c = before.max(time(v, i, j - 1));
+                if c < best[r * w + j] {
+                    best[r * w + j] = c;
+                    cut[r * w + j] = i;
+                }
+            }
+        }
+    }
+    Some(Solved {
+        longest_s: best[k * w + n],
+        order,
+        legs,
+        cut,
     })
 }
 
@@ -247,9 +308,9 @@ fn lower_bound_s(layout: &Layout, vehicles: &[Vehicle]) -> f64 {
 /// where the angle has fewer bands than vehicles.
 pub fn longest_s(polygon: &[[f64; 2]], alpha_deg: f64, d: f64, vehicles: &[Vehicle]) -> f64 {
     Layout::new(polygon, alpha_deg, d)
-        .and_then(|l| split(&l, vehicles))
+        .and_then(|l| solve(&l, vehicles))
         .map_or(f64::INFINITY, |s| s.longest_s)
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

@@ -121,3 +121,38 @@ fn sortie_plan(r: &PlanResult, s: &super::SortieReport) -> PlanResult {
         ..r.clone()
     }
 }
+
+/// At the example's 80 m bands (10 of them) whole bands cannot balance two or four
+/// vehicles to within 10 % of `lower_bound_s`; the split is within 10 % of the
+/// whole-band bound, enumerated here afresh at the plan's α.
+#[test]
+fn two_to_four_vehicles_at_80_m_split_within_ten_percent_of_the_whole_band_bound() {
+    for k in 2..=4 {
+        let r = plan(&fleet_request(k, Some(1500.0)));
+        let f = r.fleet.as_ref().unwrap();
+        let vehicles: Vec<crate::request::fleet::Vehicle> = (0..k)
+            .map(|i| crate::request::fleet::Vehicle {
+                home: CENTRE,
+                speed_mps: 10.0,
+                max_flight_m: Some(1500.0),
+                pointer: format!("/fleet/{i}"),
+            })
+            .collect();
+        let polygon = r.area.clone();
+        let enumerated = super::split::tests::whole_band_bound_by_enumeration(
+            &polygon,
+            r.alpha_deg,
+            80.0,
+            &vehicles,
+        );
+        assert!(
+            (f.whole_band_bound_s - enumerated).abs() < 1e-9 * enumerated,
+            "K = {k}: {} {enumerated}",
+            f.whole_band_bound_s
+        );
+        let ratio = f.longest_estimate_s / enumerated;
+        assert!((1.0 - 1e-12..=1.10).contains(&ratio), "K = {k}: {ratio}");
+        assert!(f.lower_bound_s <= f.longest_estimate_s + 1e-9, "K = {k}");
+        check_bands_once(&r);
+    }
+}
