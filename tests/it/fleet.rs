@@ -128,7 +128,7 @@ async fn a_fleet_job_serves_each_sortie_as_a_mission_and_all_of_them_as_a_zip() 
 }
 
 /// The DEM fixture's area from its centre: two to four vehicles, every sortie within
-/// its battery, the longest mission within 10 % of the bound at 40 m bands.
+/// its battery, the longest mission within 10 % of both bounds at 40 m bands.
 #[test]
 fn a_fleet_on_a_geotiff_splits_within_ten_percent_of_the_bound() {
     let map = json!({"geotiff": dem::b64(&dem::tiff_4326())});
@@ -147,6 +147,11 @@ fn a_fleet_on_a_geotiff_splits_within_ten_percent_of_the_bound() {
         .unwrap();
         let f = r.fleet.as_ref().unwrap();
         assert!(f.bound_ratio <= 1.10, "K = {k}: {}", f.bound_ratio);
+        assert!(
+            f.whole_band_ratio >= 1.0 - 1e-12 && f.whole_band_ratio <= 1.10,
+            "K = {k}: {}",
+            f.whole_band_ratio
+        );
         let mut flown = vec![0; r.bands.len()];
         for v in &f.vehicles {
             for b in v.bands[0]..=v.bands[1] {

@@ -349,6 +349,8 @@ fn the_readme_fleet_command_plans_what_it_shows() {
         ("longest_estimate_s", &f["longest_estimate_s"]),
         ("lower_bound_s", &f["lower_bound_s"]),
         ("bound_ratio", &f["bound_ratio"]),
+        ("whole_band_bound_s", &f["whole_band_bound_s"]),
+        ("whole_band_ratio", &f["whole_band_ratio"]),
         ("longest_mission_s", &f["longest_mission_s"]),
         ("distance_m", &f["closest_approach"]["distance_m"]),
     ];

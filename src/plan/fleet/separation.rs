@@ -8,6 +8,8 @@
 pub struct Track {
     times: Vec<f64>,
     points: Vec<[f64; 2]>,
+    /// The speed along the path (m/s): no faster across the ground.
+    speed_mps: f64,
 }
 
 impl Track {
@@ -24,7 +26,11 @@ impl Track {
             points.push([q[0], q[1]]);
             last = Some(*q);
         }
-        Self { times, points }
+        Self {
+            times,
+            points,
+            speed_mps,
+        }
     }
 
     /// How long the flight lasts (s).
@@ -85,6 +91,11 @@ fn closest_until(a: &Track, oa: f64, b: &Track, ob: f64, floor: f64) -> Option<(
             *best = (d, t);
         }
     };
+    // Two tracks d apart close at most at the sum of their speeds: with a finite
+    // `floor` the walk skips the breakpoints before they can come within it, and
+    // picks up again from the last one skipped.
+    let closing = a.speed_mps + b.speed_mps;
+    let (mut skip_until, mut skipped) = (f64::NEG_INFINITY, None);
     let (mut t0, mut r0) = (lo, rel(lo));
     check(r0, t0, &mut best);
     for t1 in breakpoints(a, oa, b, ob, lo, hi) {
@@ -93,6 +104,13 @@ fn closest_until(a: &Track, oa: f64, b: &Track, ob: f64, floor: f64) -> Option<(
         }
         if t1 <= t0 {
             continue;
+        }
+        if t1 < skip_until {
+            skipped = Some(t1);
+            continue;
+        }
+        if let Some(t) = skipped.take() {
+            (t0, r0) = (t, rel(t));
         }
         let r1 = rel(t1);
         // |r0 + s (r1 − r0)| is least at s = −r0·Δ / |Δ|², within [0, 1].
@@ -104,6 +122,10 @@ fn closest_until(a: &Track, oa: f64, b: &Track, ob: f64, floor: f64) -> Option<(
             check(r, t0 + s * (t1 - t0), &mut best);
         }
         check(r1, t1, &mut best);
+        let d1 = r1[0].hypot(r1[1]);
+        if floor.is_finite() && closing > 0.0 && d1 > floor {
+            skip_until = t1 + (d1 - floor) / closing;
+        }
         (t0, r0) = (t1, r1);
     }
     Some(best)

@@ -210,9 +210,22 @@ pub fn split(layout: &Layout, vehicles: &[Vehicle]) -> Option<Split> {
 /// first r take bands `0..j`) and the least longest time.
 struct Solved {
     order: Vec<usize>,
-    legs: Vec<Legs>,
+    legs: Vec<std::rc::Rc<Legs>>,
     cut: Vec<usize>,
     longest_s: f64,
+}
+
+/// Each vehicle's [`Legs`], computed once for vehicles from one home.
+fn legs_by_home(layout: &Layout, vehicles: &[Vehicle]) -> Vec<std::rc::Rc<Legs>> {
+    let mut out: Vec<std::rc::Rc<Legs>> = Vec::with_capacity(vehicles.len());
+    for (k, v) in vehicles.iter().enumerate() {
+        let same = vehicles[..k].iter().position(|u| u.home == v.home);
+        out.push(match same {
+            Some(j) => out[j].clone(),
+            None => std::rc::Rc::new(Legs::new(layout, v.home)),
+        });
+    }
+    out
 }
 
 fn solve(layout: &Layout, vehicles: &[Vehicle]) -> Option<Solved> {
@@ -221,7 +234,7 @@ fn solve(layout: &Layout, vehicles: &[Vehicle]) -> Option<Solved> {
         return None;
     }
     let order = vehicle_order(layout, vehicles);
-    let legs: Vec<Legs> = vehicles.iter().map(|v| Legs::new(layout, v.home)).collect();
+    let legs = legs_by_home(layout, vehicles);
     let time = |v: usize, i: usize, j: usize| {
         let (m, _) = layout.group_legs(i, j, &legs[v]);
         m / vehicles[v].speed_mps
