@@ -8,6 +8,8 @@
 pub struct Track {
     times: Vec<f64>,
     points: Vec<[f64; 2]>,
+    /// The speed along the path (m/s): no faster across the ground.
+    speed_mps: f64,
 }
 
 impl Track {
@@ -24,7 +26,11 @@ impl Track {
             points.push([q[0], q[1]]);
             last = Some(*q);
         }
-        Self { times, points }
+        Self {
+            times,
+            points,
+            speed_mps,
+        }
     }
 
     /// How long the flight lasts (s).
@@ -32,9 +38,16 @@ impl Track {
         self.times.last().copied().unwrap_or(0.0)
     }
 
-    /// The position at `t` (s from the track's start), clamped to its ends.
-    fn at(&self, t: f64) -> [f64; 2] {
-        let i = self.times.partition_point(|&x| x <= t);
+    /// The position at `t` (s from the track's start), clamped to its ends, searched
+    /// from breakpoint `*from` on, which must not be past the first breakpoint after
+    /// `t` (the answer for an earlier time is not): a walk along a track then costs
+    /// O(1) a breakpoint.
+    fn at_from(&self, t: f64, from: &mut usize) -> [f64; 2] {
+        let mut i = *from;
+        while i < self.times.len() && self.times[i] <= t {
+            i += 1;
+        }
+        *from = i;
         if i == 0 {
             return self.points[0];
         }
@@ -64,8 +77,11 @@ fn closest_until(a: &Track, oa: f64, b: &Track, ob: f64, floor: f64) -> Option<(
     if lo > hi {
         return None;
     }
-    let rel = |t: f64| {
-        let (p, q) = (a.at(t - oa), b.at(t - ob));
+    // Both walks start at `lo` and only move on.
+    let mut ha = a.times.partition_point(|&x| x <= lo - oa);
+    let mut hb = b.times.partition_point(|&x| x <= lo - ob);
+    let mut rel = |t: f64| {
+        let (p, q) = (a.at_from(t - oa, &mut ha), b.at_from(t - ob, &mut hb));
         [p[0] - q[0], p[1] - q[1]]
     };
     let mut best = (f64::INFINITY, lo);
@@ -75,6 +91,11 @@ fn closest_until(a: &Track, oa: f64, b: &Track, ob: f64, floor: f64) -> Option<(
             *best = (d, t);
         }
     };
+    // Two tracks d apart close at most at the sum of their speeds: with a finite
+    // `floor` the walk skips the breakpoints before they can come within it, and
+    // picks up again from the last one skipped.
+    let closing = a.speed_mps + b.speed_mps;
+    let (mut skip_until, mut skipped) = (f64::NEG_INFINITY, None);
     let (mut t0, mut r0) = (lo, rel(lo));
     check(r0, t0, &mut best);
     for t1 in breakpoints(a, oa, b, ob, lo, hi) {
@@ -83,6 +104,13 @@ fn closest_until(a: &Track, oa: f64, b: &Track, ob: f64, floor: f64) -> Option<(
         }
         if t1 <= t0 {
             continue;
+        }
+        if t1 < skip_until {
+            skipped = Some(t1);
+            continue;
+        }
+        if let Some(t) = skipped.take() {
+            (t0, r0) = (t, rel(t));
         }
         let r1 = rel(t1);
         // |r0 + s (r1 − r0)| is least at s = −r0·Δ / |Δ|², within [0, 1].
@@ -94,6 +122,10 @@ fn closest_until(a: &Track, oa: f64, b: &Track, ob: f64, floor: f64) -> Option<(
             check(r, t0 + s * (t1 - t0), &mut best);
         }
         check(r1, t1, &mut best);
+        let d1 = r1[0].hypot(r1[1]);
+        if floor.is_finite() && closing > 0.0 && d1 > floor {
+            skip_until = t1 + (d1 - floor) / closing;
+        }
         (t0, r0) = (t1, r1);
     }
     Some(best)
