@@ -11,7 +11,10 @@ from outside as a client behind a round-robin balancer would see them:
 4. a DELETE on a third replica cancels a running job within 1 s;
 5. a SIGTERM'd replica hands its running job back within its grace period and
    exits 0; another replica finishes the job;
-6. Redis stopped: /readyz 503 (store_unavailable), POST /v1/jobs 503
+6. a fleet job (examples/paper_fleet.json) has its vehicles' shares planned
+   on at least two replicas, and its result equals the memory backend's
+   (`fm2cover plan`), timings aside;
+7. Redis stopped: /readyz 503 (store_unavailable), POST /v1/jobs 503
    problem+json (store-unavailable), /v1/plan still 200; Redis back on the same
    port: ready again and jobs run, without a restart;
 and every job submitted is accounted for (terminal, or deleted on purpose).
@@ -161,6 +164,38 @@ def wait(replica, job_id, timeout=120, until=lambda v: v["status"] in ("succeede
     raise AssertionError(f"job {job_id} not done on {replica.name}: {v}")
 
 
+def without_timings(v):
+    """`v` without the measured times (they differ from run to run)."""
+    if isinstance(v, dict):
+        return {k: without_timings(x) for k, x in v.items() if k not in ("timings_ms", "time_ms")}
+    if isinstance(v, list):
+        return [without_timings(x) for x in v]
+    return v
+
+
+def fleet_job(binary, replicas, submitted, logdir):
+    """A fleet job spread over the replicas plans as the memory backend does."""
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "examples", "paper_fleet.json")
+    with open(path) as f:
+        body = json.load(f)
+    before = {r.name: r.metric("fm2cover_fleet_parts_total") for r in replicas}
+    job_id = submit(replicas[0], body, submitted)
+    v = wait(replicas[1], job_id)
+    submitted[job_id] = v["status"]
+    assert v["status"] == "succeeded", v
+    spread = json.loads(call("GET", f"{replicas[2].base}/v1/jobs/{job_id}/result")[2])
+    out = os.path.join(logdir, "fleet-memory.json")
+    subprocess.run([binary, "plan", "--request", path, "--out", out], check=True,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    with open(out) as f:
+        memory = json.load(f)
+    parts = {r.name: r.metric("fm2cover_fleet_parts_total") - before[r.name] for r in replicas}
+    check(sum(parts.values()) == 3 and sum(1 for n in parts.values() if n > 0) >= 2,
+          f"a fleet job's 3 shares planned on several replicas: {parts}")
+    check(without_timings(spread) == without_timings(memory),
+          "the spread fleet plan equals the memory backend's (fm2cover plan), timings aside")
+
+
 def runner_of(replicas, timeout=60):
     """The replica whose worker runs the one long job now."""
     deadline = time.time() + timeout
@@ -231,6 +266,9 @@ def main():
         check(status == 200 and jcall("GET", f"{replicas[0].base}/v1/jobs/{ids[1]}")[0] == 404,
               "a finished job deleted on one replica is gone on the others")
         submitted[ids[1]] = "deleted"
+
+        # Fleet: the shares spread, the result as in one process.
+        fleet_job(binary, replicas, submitted, logdir)
 
         # 3. SIGKILL the replica running a long job: another finishes it.
         job_id = submit(replicas[0], long_job, submitted)

@@ -29,8 +29,11 @@ pub fn jobs(
             let store = RedisStore::new(redis_settings(config, url), Arc::clone(&clock))
                 .map_err(anyhow::Error::msg)?;
             let ledger = Ledger::new(settings.memory_bytes);
-            Jobs::with_store(settings, planner, Arc::new(store), ledger, clock)
-                .context("starting the planning pool")
+            let jobs = Jobs::with_store(settings, planner, Arc::new(store), ledger, clock)
+                .context("starting the planning pool")?;
+            // A fleet job's vehicle shares run as sub-jobs on any replica.
+            jobs.spread_fleets(config.limits());
+            Ok(jobs)
         }
     }
 }

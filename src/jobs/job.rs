@@ -121,6 +121,10 @@ pub struct JobInput {
     /// sizes, [`super::budget::run_bytes`]), counted against the memory budget.
     #[serde(default)]
     pub bytes: usize,
+    /// For a sub-job of a fleet plan: the vehicle's share it plans (the request is
+    /// the whole fleet's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub part: Option<crate::plan::fleet::parts::Part>,
 }
 
 impl JobInput {
@@ -128,12 +132,20 @@ impl JobInput {
     /// ([`super::budget::request_bytes`]).
     pub fn plan(request: PlanRequest) -> Self {
         let bytes = super::budget::request_bytes(&request.map);
-        Self { request, bytes }
+        Self {
+            request,
+            bytes,
+            part: None,
+        }
     }
 
     /// The input of a plan of `request` that holds at most `bytes` while it runs.
     pub fn with_bytes(request: PlanRequest, bytes: usize) -> Self {
-        Self { request, bytes }
+        Self {
+            request,
+            bytes,
+            part: None,
+        }
     }
 }
 

@@ -8,11 +8,13 @@
 //! - [`runner`]: [`Jobs`], which takes a job from submit to finish and runs the
 //!   answered-when-done plans; [`pool`]: the bounded queue and its workers.
 //! - [`redis`]: the store in Redis, shared by every replica.
+//! - [`children`]: sub-jobs that any replica may take (a fleet's vehicle shares).
 //! - [`held`]: this replica's cache of plans kept for fast replans.
 //! - [`budget`]: the memory budget's [`Ledger`] and the byte estimates it counts.
 //! - [`clock`]: the time the store reads; [`time`]: RFC 3339 timestamps.
 
 pub mod budget;
+pub mod children;
 pub mod clock;
 #[cfg(test)]
 mod conformance;

@@ -142,6 +142,11 @@ pub struct Jobs {
     /// Cancel flags of the answered-when-done runs in progress, for shutdown.
     direct: Mutex<HashMap<u64, Arc<AtomicBool>>>,
     next_direct: AtomicU64,
+    /// Set when fleet jobs are spread as sub-jobs: the limits their requests are
+    /// checked with ([`Jobs::spread_fleets`]).
+    fleet_limits: std::sync::OnceLock<crate::request::Limits>,
+    /// Vehicle shares planned here ([`Jobs::parts_run`]).
+    parts_run: std::sync::atomic::AtomicUsize,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -197,6 +202,8 @@ impl Jobs {
             claimed: Mutex::new(HashMap::new()),
             direct: Mutex::new(HashMap::new()),
             next_direct: 0.into(),
+            fleet_limits: std::sync::OnceLock::new(),
+            parts_run: 0.into(),
         });
         spawn_sweeper(Arc::downgrade(&jobs), settings.ttl);
         if jobs.store.pulls() {
@@ -253,6 +260,9 @@ impl Jobs {
     }
 
     fn execute_claimed(self: &Arc<Self>, claim: Claim, cancel: Arc<AtomicBool>) {
+        if claim.input.part.is_some() {
+            return self.run_part(claim, cancel, None);
+        }
         let Claim {
             lease,
             input,
@@ -289,9 +299,19 @@ impl Jobs {
                     }
                 });
         let planner = Arc::clone(&self.planner);
-        let run = |c: &Control| self.hold(id, planner(input, c)?, c);
+        let run = |c: &Control| {
+            let planned = match self.run_parent(&lease, &input, c) {
+                Some(parent) => match parent? {
+                    Ok(planned) => planned,
+                    Err(child_failed) => return Ok(Err(child_failed)),
+                },
+                None => planner(input, c)?,
+            };
+            self.hold(id, planned, c).map(Ok)
+        };
         let outcome = match self.guarded(&control, run) {
-            Ok(result) => Outcome::Succeeded(result),
+            Ok(Ok(result)) => Outcome::Succeeded(result),
+            Ok(Err(child_failed)) => Outcome::Failed(child_failed),
             Err(RunError::Failed(f)) => Outcome::Failed(f),
             Err(RunError::Cancelled | RunError::Rejected(_) | RunError::OverBudget(_)) => {
                 Outcome::Cancelled
@@ -502,6 +522,9 @@ impl Jobs {
             Some(Cancel::Requested(_)) => self.stop_local(id),
             Some(Cancel::Finished(_)) | None => {}
         }
+        if matches!(cancel, Some(Cancel::Cancelled(_) | Cancel::Requested(_))) {
+            self.cancel_children(id);
+        }
         Ok(cancel)
     }
 
@@ -602,6 +625,7 @@ fn spawn_sweeper(jobs: Weak<Jobs>, ttl: Duration) {
     });
 }
 
+mod fleet;
 mod pull;
 #[cfg(test)]
 mod tests;

@@ -184,6 +184,11 @@ pub trait JobStore: Send + Sync {
         Ok(false)
     }
 
+    /// Sub-jobs, when this store runs them (a store that replicas share).
+    fn children(&self) -> Option<&dyn super::children::Children> {
+        None
+    }
+
     /// Whether the store can answer now (readiness).
     fn check(&self) -> Result<(), StoreError> {
         Ok(())

@@ -11,6 +11,7 @@
 //! its writes are fenced out by owner and attempt. The methods block on the
 //! network (at most about a second each, [`conn::TIMEOUT`]).
 
+mod children;
 mod codec;
 mod conn;
 mod heartbeat;
@@ -203,6 +204,16 @@ impl Shared {
             .arg(self.settings.retention.max_finished)
             .arg(WORKER_LOST);
         let out: Vec<Value> = self.conns.with("claim", |c| inv.invoke(c))?;
+        self.claimed(id, &out, redelivered)
+    }
+
+    /// The claim of job `id` from a CLAIM-like script's reply `out`.
+    fn claimed(
+        &self,
+        id: Uuid,
+        out: &[Value],
+        redelivered: bool,
+    ) -> Result<Option<Claim>, StoreError> {
         let first = out
             .first()
             .map(|v| redis::from_redis_value::<i64>(v.clone()).unwrap_or(0))
@@ -346,6 +357,19 @@ impl Shared {
             Outcome::Failed(f) => (codec::failure_text(f), Vec::new()),
             Outcome::Cancelled => (String::new(), Vec::new()),
         };
+        self.finish_raw(lease, status, failure, result)
+    }
+
+    /// Record a run's end: its status, failure text (or '') and result blob (or
+    /// empty).
+    fn finish_raw(
+        &self,
+        lease: &Lease,
+        status: JobStatus,
+        failure: String,
+        result: Vec<u8>,
+    ) -> Result<Finished, StoreError> {
+        lock(&self.watched).remove(&lease.id);
         let mut inv = self.invocation(&scripts::FINISH, lease.id);
         inv.arg(&self.settings.consumer)
             .arg(lease.attempt)
@@ -564,6 +588,10 @@ impl JobStore for RedisStore {
         inv.arg(&s.settings.consumer).arg(lease.attempt);
         let done: i64 = s.conns.with("release", |c| inv.invoke(c))?;
         Ok(done == 1)
+    }
+
+    fn children(&self) -> Option<&dyn crate::jobs::children::Children> {
+        Some(self)
     }
 
     fn check(&self) -> Result<(), StoreError> {

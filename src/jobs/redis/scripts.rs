@@ -18,6 +18,8 @@ use redis::Script;
 const RETIRE: &str = r#"
 local function retire(now, maxf)
   -- Scores strictly rise, so jobs finished in the same millisecond keep their order.
+  -- A sub-job is not one of the finished jobs kept: it expires with its hash.
+  if redis.call('HEXISTS', KEYS[2], 'parent') == 1 then return {} end
   local score = tonumber(now)
   local last = redis.call('ZRANGE', KEYS[5], -1, -1, 'WITHSCORES')
   if last[2] and tonumber(last[2]) >= score then
@@ -37,7 +39,7 @@ local function retire(now, maxf)
   return evicted
 end
 local function drop_entry(entry)
-  if entry then
+  if entry and entry ~= '' then
     redis.call('XACK', KEYS[1], 'workers', entry)
     redis.call('XDEL', KEYS[1], entry)
   end
@@ -49,7 +51,8 @@ local function fenced(me, attempt)
 end
 "#;
 
-fn script(body: &str) -> Script {
+/// A script with the shared functions before `body`.
+pub(super) fn script(body: &str) -> Script {
     Script::new(&format!("{RETIRE}\n{body}"))
 }
 
@@ -123,7 +126,8 @@ pub static HEARTBEAT: LazyLock<Script> = LazyLock::new(|| {
         r#"
 local h = fenced(ARGV[3], ARGV[4])
 if not h then return -1 end
-redis.call('XCLAIM', KEYS[1], 'workers', ARGV[3], 0, h[5], 'JUSTID')
+-- A sub-job its parent took has no entry: nothing to renew.
+if h[5] ~= '' then redis.call('XCLAIM', KEYS[1], 'workers', ARGV[3], 0, h[5], 'JUSTID') end
 redis.call('HSET', KEYS[2], 'stage', ARGV[5], 'fraction', ARGV[6])
 return tonumber(h[4])
 "#,

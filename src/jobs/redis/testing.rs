@@ -187,6 +187,9 @@ impl JobStore for Stored {
     fn release(&self, lease: &Lease) -> Result<bool, StoreError> {
         self.store.release(lease)
     }
+    fn children(&self) -> Option<&dyn crate::jobs::children::Children> {
+        self.store.children()
+    }
     fn check(&self) -> Result<(), StoreError> {
         self.store.check()
     }

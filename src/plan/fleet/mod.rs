@@ -3,6 +3,7 @@
 //! vehicle's share cut into sorties ([`sorties`]), and start offsets for the
 //! separation ([`separation`]).
 
+pub mod parts;
 mod report;
 pub mod separation;
 pub mod sorties;
