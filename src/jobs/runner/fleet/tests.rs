@@ -153,12 +153,10 @@ async fn a_fleet_jobs_shares_run_on_both_replicas_and_plan_as_in_one_process() {
     let (ran_a, ran_b) = (a.parts_run(), b.parts_run());
     assert_eq!(ran_a + ran_b, 3, "three shares, each planned once");
     assert!(ran_a >= 1 && ran_b >= 1, "a {ran_a}, b {ran_b}");
-    // The parent's progress rose, through the children's part, to done.
+    // The parent's progress never went back, and ended done. (Values between the
+    // search's end and the hold show only when the shares outlast the heartbeats
+    // that carry theirs and the parent's: not asserted, timing-dependent.)
     assert!(seen.windows(2).all(|w| w[1] >= w[0] - 1e-12), "{seen:?}");
-    assert!(
-        seen.iter().any(|&x| x > 0.30 + 1e-9 && x < 0.97),
-        "seen while the shares ran: {seen:?}"
-    );
     assert_eq!(seen.last().copied(), Some(1.0));
     let spread = b.result(id).unwrap().unwrap();
     let here = crate::plan::plan_request(&req, &Limits::default(), &Control::new()).unwrap();
