@@ -4,6 +4,7 @@
 //! separation ([`separation`]).
 
 pub mod bound;
+pub mod parts;
 mod report;
 pub mod separation;
 pub mod sorties;
@@ -18,88 +19,52 @@ use crate::coverage;
 use crate::request::fleet::Fleet;
 use crate::request::{Limits, Mission};
 
-use super::{
-    adherence, angle, grid_report, CoverageReport, PlanError, PlanResult, Timings, ZigzagResult,
-    ARC_STEP_M,
-};
+use super::{adherence, grid_report, CoverageReport, PlanError, PlanResult, Timings, ZigzagResult};
 
 pub use report::{Approach, FleetReport, SortieReport, VehicleReport};
 use separation::Track;
-use sorties::{PlannedSortie, ShareBands};
-use split::{Layout, Split};
+use sorties::PlannedSortie;
+use split::Split;
 
-/// Plan `mission` for `fleet` (see the module's doc).
+/// Plan `mission` for `fleet` (see the module's doc): [`parts::split`], then the
+/// shares, then [`assemble`].
 pub fn plan_fleet(
     mission: &Mission,
     fleet: &Fleet,
     limits: &Limits,
     control: &Control,
 ) -> Result<PlanResult, PlanError> {
-    let t0 = Instant::now();
-    let p = &mission.params;
-    let (polygon, d) = (mission.area.vertices(), p.band_spacing_m);
-    let vehicles = &fleet.vehicles;
-    let objective = |a: f64| split::longest_s(polygon, a, d, vehicles);
-    let breaks = crate::coverage::breakpoints(polygon, d);
-    let budget = angle::scan_budget(polygon.len());
-    let found = angle::search_with(objective, &breaks, budget, p, control)?;
-    let layout = Layout::new(polygon, found.alpha_deg, d);
-    let split = layout.as_ref().and_then(|l| split::split(l, vehicles));
-    let (Some(layout), Some(split)) = (layout, split) else {
-        return Err(PlanError::from(crate::fm2::Fm2Error::EmptyZigzag));
-    };
-    let whole = &layout.zigzags[0];
-    let base = ZigzagResult {
-        alpha_deg: found.alpha_deg,
-        cost_m: whole.cost_m,
-        zigzag: whole.polyline(ARC_STEP_M),
-        bands: whole.bands.clone(),
-        band_spacing_m: d,
-        de: found.de.clone(),
-        optimum: found.optimum,
-        coverage: CoverageReport {
-            area_m2: mission.area.area(),
-            covered_fraction: 0.0,
-            zigzag_outside_m: 0.0,
-        },
-        area: polygon.to_vec(),
-        origin: mission.map.origin().copied(),
-        flight_order: None,
-        mission_estimate_m: None,
-        timings_ms: Timings {
-            de: found.de_ms,
-            optimum: found.optimum_ms,
-            ..Timings::default()
-        },
-    };
+    let s = parts::split(mission, fleet, control)?;
     // The vehicles' shares are independent: planned side by side on the rayon pool,
     // the first error in band order reported.
-    let results: Vec<Result<Vec<PlannedSortie>, PlanError>> = split
+    let results: Vec<Result<Vec<PlannedSortie>, PlanError>> = s
+        .split
         .shares
         .par_iter()
-        .map(|share| {
-            let (bands, heading) = layout.flown(share.first, share.last, share.order);
-            let bands = ShareBands {
-                bands,
-                heading,
-                order: share.order,
-            };
+        .zip(s.bands.par_iter())
+        .map(|(share, bands)| {
             sorties::plan_share(
                 mission,
-                &vehicles[share.vehicle],
+                &fleet.vehicles[share.vehicle],
                 fleet.reserve_fraction,
-                &bands,
-                &base,
+                bands,
+                &s.base,
                 limits,
                 control,
             )
         })
         .collect();
-    let mut planned: Vec<Vec<PlannedSortie>> = vec![Vec::new(); vehicles.len()];
-    for (share, r) in split.shares.iter().zip(results) {
+    let mut planned: Vec<Vec<PlannedSortie>> = vec![Vec::new(); fleet.vehicles.len()];
+    for (share, r) in s.split.shares.iter().zip(results) {
         planned[share.vehicle] = r?;
     }
-    assemble(mission, fleet, base, &split, planned, control, t0)
+    let parts::FleetSplit {
+        base,
+        split,
+        started,
+        ..
+    } = s;
+    assemble(mission, fleet, base, &split, planned, control, started)
 }
 
 /// The fleet's result: the vehicles' reports, the separation, and the top level
