@@ -1,12 +1,16 @@
 //! Bands over an area with holes and no-fly zones, grouped into cells.
 //!
-//! The region to cover is the area minus its wide holes and the grown no-fly zones.
-//! For one angle, each strip of width D gets the pieces of the strip's projection
-//! onto the band direction (the paper's bv-line extent, per connected part), and
-//! each piece's centre line is cut where it runs through a wide hole or a zone.
-//! Consecutive strips' pieces that overlap one to one form a cell (the boustrophedon
-//! decomposition: a cell ends where the number of pieces changes); a cell is flown
-//! as a zigzag of its pieces, joined by straight turns from one end to the next.
+//! The region to cover is the area minus its wide holes and the no-fly zones grown by
+//! their margins. For one angle, each strip of width D gets the pieces of the strip's
+//! projection onto the band direction (the paper's bv-line extent, per connected
+//! part): a band reaches as far as anything of its strip is left to cover, over a
+//! hole if need be (holes may be overflown). Band lines never run through the cut
+//! (what the UAV may not enter: the zones' blocked columns); where the centre line
+//! is cut, the rest of the piece goes to lines nearer the strip's edges when it is
+//! long enough to be worth a band. Consecutive strips' pieces that overlap one to
+//! one form a cell (the boustrophedon decomposition: a cell ends where the number of
+//! pieces changes); a cell is flown as a zigzag of its pieces, joined by turns from
+//! one end to the next.
 //!
 //! A hole that holds no disc of diameter D (its inward offset by D/2 is empty) is
 //! narrower than a band: bands fly over it instead of being split into slivers.
@@ -24,10 +28,12 @@ pub fn geo_polygon(ring: &[[f64; 2]]) -> Polygon {
 /// What bands cover and what they may not cross, in the map frame.
 #[derive(Debug, Clone)]
 pub struct Region {
-    /// Rings of the region to cover (even-odd): area − wide holes − zones.
+    /// Rings of the region to cover (even-odd): area − wide holes − grown zones.
     cover: Vec<Vec<[f64; 2]>>,
-    /// Rings (even-odd) of what no band runs through: wide holes and zones.
+    /// Rings (even-odd) of what no band line runs through.
     cut: Vec<Vec<[f64; 2]>>,
+    /// Distance (m) band ends keep from the cut along the band.
+    inset: f64,
     /// Holes narrower than a band, flown over.
     pub overflown_holes: usize,
     /// Area of the region to cover (m²).
@@ -49,30 +55,38 @@ pub fn rings_of(m: &MultiPolygon) -> Vec<Vec<[f64; 2]>> {
 }
 
 impl Region {
-    /// The region of `outer` minus `holes` wider than `d` and minus `zones` (rings
-    /// already grown by whatever bands must keep from them).
-    pub fn new(outer: &[[f64; 2]], holes: &[&[[f64; 2]]], zones: &[Vec<[f64; 2]>], d: f64) -> Self {
-        let mut cut_parts: Vec<Polygon> = zones.iter().map(|z| geo_polygon(z)).collect();
+    /// The region of `outer` minus `holes` wider than `d` and minus `zones` (rings of
+    /// the zones grown by their margins); band lines never cross `cut` (even-odd
+    /// rings) and their ends keep `inset` metres from it.
+    pub fn new(
+        outer: &[[f64; 2]],
+        holes: &[&[[f64; 2]]],
+        zones: &[Vec<[f64; 2]>],
+        cut: Vec<Vec<[f64; 2]>>,
+        inset: f64,
+        d: f64,
+    ) -> Self {
+        let mut out: Vec<Polygon> = zones.iter().map(|z| geo_polygon(z)).collect();
         let mut overflown = 0;
         for h in holes {
             let p = geo_polygon(h);
             if p.buffer(-d / 2.0).unsigned_area() > 0.0 {
-                cut_parts.push(p);
+                out.push(p);
             } else {
                 overflown += 1;
             }
         }
         let outer = MultiPolygon::new(vec![geo_polygon(outer)]);
-        let cut: MultiPolygon = geo::unary_union(&cut_parts);
-        let cover = if cut_parts.is_empty() {
+        let cover = if out.is_empty() {
             outer
         } else {
-            outer.difference(&cut)
+            outer.difference(&geo::unary_union(&out))
         };
         Self {
             area_m2: cover.unsigned_area(),
             cover: rings_of(&cover),
-            cut: rings_of(&cut),
+            cut,
+            inset: inset.max(0.0),
             overflown_holes: overflown,
         }
     }
@@ -232,25 +246,7 @@ pub fn cells(region: &Region, alpha_deg: f64, d: f64) -> Vec<Cell> {
         let eps = 1e-9 * d;
         span.extend(cross_section(&cover, sl + eps));
         span.extend(cross_section(&cover, sh - eps));
-        let mut left = merge(span);
-        // The centre line first; where it is cut, lines nearer the strip's edges
-        // take what they can of the rest (a band beside a zone or a wide hole).
-        let mut pieces = Vec::new();
-        for shift in SHIFTS {
-            let y = sl + d / 2.0 + shift * d;
-            let free = subtract(&left, &merge(cross_section(&cut, y)));
-            left = subtract(&left, &free);
-            pieces.extend(
-                free.into_iter()
-                    .filter(|p| p.1 - p.0 > 1e-6 * d)
-                    .map(|(a, b)| (a, b, y)),
-            );
-            if left.is_empty() {
-                break;
-            }
-        }
-        pieces.sort_by(|p, q| p.0.total_cmp(&q.0));
-        strip_pieces.push(pieces);
+        strip_pieces.push(strip_lines(&merge(span), &cut, sl, d, region.inset));
     }
     group(&strip_pieces, |i, (a, b, y)| Piece {
         strip: i,
@@ -261,6 +257,49 @@ pub fn cells(region: &Region, alpha_deg: f64, d: f64) -> Vec<Cell> {
 
 /// Offsets (in D) from a strip's centre of the lines a band may take, in order.
 const SHIFTS: [f64; 5] = [0.0, -0.25, 0.25, -0.4, 0.4];
+
+/// Shortest part of a strip's extent (in D) that a line off the strip's centre is
+/// flown for: shorter rests (beside a zone's oblique edge) are left to the caps of
+/// the bands' footprints rather than split into slivers and cells of their own.
+const MIN_SHIFTED: f64 = 0.25;
+
+/// The pieces (x from, x to, line y) of one strip starting at `sl`, whose extent is
+/// `extent` (sorted, disjoint): the centre line's parts clear of `cut` (band frame),
+/// then lines nearer the edges for rests of at least [`MIN_SHIFTED`]·D.
+fn strip_lines(
+    extent: &[(f64, f64)],
+    cut: &[Vec<[f64; 2]>],
+    sl: f64,
+    d: f64,
+    inset: f64,
+) -> Vec<(f64, f64, f64)> {
+    let blocked = |y: f64| {
+        let c: Vec<(f64, f64)> = cross_section(cut, y)
+            .into_iter()
+            .map(|(a, b)| (a - inset, b + inset))
+            .collect();
+        merge(c)
+    };
+    let mut left = extent.to_vec();
+    let mut pieces = Vec::new();
+    for (k, shift) in SHIFTS.into_iter().enumerate() {
+        let y = sl + d / 2.0 + shift * d;
+        let min = if k == 0 { 1e-6 * d } else { MIN_SHIFTED * d };
+        left.retain(|p| p.1 - p.0 >= min);
+        if left.is_empty() {
+            break;
+        }
+        let free = subtract(&left, &blocked(y));
+        left = subtract(&left, &free);
+        pieces.extend(
+            free.into_iter()
+                .filter(|p| p.1 - p.0 >= min)
+                .map(|(a, b)| (a, b, y)),
+        );
+    }
+    pieces.sort_by(|p, q| p.0.total_cmp(&q.0));
+    pieces
+}
 
 /// Boustrophedon grouping: a piece joins the open cell of the previous strip when
 /// they overlap each other and nothing else.
@@ -387,7 +426,7 @@ mod tests {
 
     #[test]
     fn a_square_without_holes_is_one_cell_of_full_width_bands() {
-        let r = Region::new(&square(0.0, 0.0, 100.0), &[], &[], 20.0);
+        let r = Region::new(&square(0.0, 0.0, 100.0), &[], &[], vec![], 0.0, 20.0);
         let c = cells(&r, 0.0, 20.0);
         assert_eq!(c.len(), 1);
         assert_eq!(c[0].pieces.len(), 5);
@@ -400,32 +439,82 @@ mod tests {
     #[test]
     fn a_wide_hole_in_the_middle_splits_the_bands_into_four_cells() {
         let hole = square(30.0, 30.0, 40.0);
-        let r = Region::new(&square(0.0, 0.0, 100.0), &[&hole], &[], 20.0);
+        let r = Region::new(&square(0.0, 0.0, 100.0), &[&hole], &[], vec![], 0.0, 20.0);
         assert_eq!(r.overflown_holes, 0);
         assert!((r.area_m2 - (10_000.0 - 1600.0)).abs() < 1e-6);
         let c = cells(&r, 0.0, 20.0);
-        // Strips 0 and 4 whole; strip 2 cut in two. The centre lines of strips 1
-        // and 3 run along the hole's lower and upper edges: the half-open crossing
-        // rule cuts the first (whose middle is then flown D/4 lower) and not the
-        // second; neither runs inside the hole.
-        assert_eq!(c.len(), 5, "{c:?}");
-        let pieces: usize = c.iter().map(|c| c.pieces.len()).sum();
-        assert_eq!(pieces, 1 + 3 + 2 + 2, "{c:?}");
+        // Strips 1 and 3 hold the hole's lower and upper quarters: the rest of their
+        // strips needs their whole bands, which fly over the hole. Strip 2 lies in
+        // the hole from 30 to 70 and is cut in two there.
+        let shape: Vec<usize> = c.iter().map(|c| c.pieces.len()).collect();
+        assert_eq!(shape, [2, 1, 1, 2], "{c:?}");
         for cell in &c {
             for p in &cell.pieces {
-                let mid = [(p.a[0] + p.b[0]) / 2.0, p.a[1]];
-                assert!(!crate::geometry::inside_ring(&hole, mid), "{p:?}");
+                let (x0, x1) = (p.a[0].min(p.b[0]), p.a[0].max(p.b[0]));
+                let want = match (p.strip, x0 < 50.0) {
+                    (2, true) => (0.0, 30.0),
+                    (2, false) => (70.0, 100.0),
+                    _ => (0.0, 100.0),
+                };
+                assert!(
+                    (x0 - want.0).abs() < 1e-9 && (x1 - want.1).abs() < 1e-9,
+                    "{p:?}"
+                );
             }
         }
         let (ordered, unreachable) = order(&c, None, |a, b| Some(crate::geometry::dist2(a, b)));
-        assert_eq!(ordered.len(), 5);
+        assert_eq!(ordered.len(), 4);
         assert!(unreachable.is_empty());
+    }
+
+    #[test]
+    fn band_lines_stop_short_of_the_cut_and_rests_go_to_shifted_lines() {
+        // A cut across the right half of strip 0's centre line (x 61..63, y 9..11) and one
+        // over the upper half of strip 1 (y 30..40) from x = 20 on.
+        let cut = vec![
+            vec![[61.0, 9.0], [63.0, 9.0], [63.0, 11.0], [61.0, 11.0]],
+            vec![[20.0, 30.0], [100.0, 30.0], [100.0, 40.0], [20.0, 40.0]],
+        ];
+        let r = Region::new(
+            &[[0.0, 0.0], [100.0, 0.0], [100.0, 40.0], [0.0, 40.0]],
+            &[],
+            &[],
+            cut,
+            0.5,
+            20.0,
+        );
+        let c = cells(&r, 0.0, 20.0);
+        let mut pieces: Vec<Piece> = c.iter().flat_map(|c| c.pieces.clone()).collect();
+        pieces.sort_by(|p, q| (p.strip, p.a[0]).partial_cmp(&(q.strip, q.a[0])).unwrap());
+        let got: Vec<(usize, f64, f64, f64)> = pieces
+            .iter()
+            .map(|p| (p.strip, p.a[0], p.b[0], p.a[1]))
+            .collect();
+        // Strip 0: the centre line to 60.5 and from 63.5, nothing shifted (the rest
+        // is 3 m, under D/4). Strip 1: its centre line (y 30) is cut from 19.5; the
+        // line D/4 lower takes the rest, 80.5 m.
+        let want = [
+            (0, 0.0, 60.5, 10.0),
+            (0, 63.5, 100.0, 10.0),
+            (1, 0.0, 19.5, 30.0),
+            (1, 19.5, 100.0, 25.0),
+        ];
+        assert_eq!(got.len(), want.len(), "{got:?}");
+        for (g, w) in got.iter().zip(want) {
+            assert!(
+                g.0 == w.0
+                    && (g.1 - w.1).abs() < 1e-9
+                    && (g.2 - w.2).abs() < 1e-9
+                    && (g.3 - w.3).abs() < 1e-9,
+                "{got:?}"
+            );
+        }
     }
 
     #[test]
     fn a_hole_narrower_than_a_band_is_flown_over() {
         let hole = square(45.0, 45.0, 10.0);
-        let r = Region::new(&square(0.0, 0.0, 100.0), &[&hole], &[], 20.0);
+        let r = Region::new(&square(0.0, 0.0, 100.0), &[&hole], &[], vec![], 0.0, 20.0);
         assert_eq!(r.overflown_holes, 1);
         assert_eq!(cells(&r, 0.0, 20.0).len(), 1);
     }

@@ -1,14 +1,16 @@
 //! Planning around the area's holes and the no-fly zones (`area.holes`, `no_fly`).
 //!
 //! The zones, grown by their margin and one planning cell, block every layer of the
-//! map, so FM² (survey path and transit legs) never enters them. Bands are cut
-//! where they would cross a wide hole or a zone (grown by three map cells more, so
-//! that band ends lie in free columns), grouped into cells ([`cells`]), and the
-//! cells visited greedily by the shortest connection through the free columns (a
-//! Dijkstra search on the map's grid, 8-neighbour). The angle search minimises the
-//! whole mission (bands, turns, straight-line connections). The final mission — the
-//! path, its waypoints and the transit legs — is then checked segment by segment
-//! against every zone and its margin.
+//! map, so FM² (survey path and transit legs) never enters them. Band lines stop at
+//! the first blocked column they meet (a hair inside the last free one), so that
+//! band ends lie in free columns as close to the zones as the grid allows; they reach
+//! over holes as far as their strip has something to cover. Bands are grouped into
+//! cells ([`cells`]), and the cells visited greedily by the shortest connection
+//! through the free columns (a Dijkstra search on the map's grid, 8-neighbour); a
+//! turn whose straight line would cross a blocked column takes such a path too. The
+//! angle search minimises the whole mission (bands, turns, straight-line
+//! connections). The final mission — the path, its waypoints and the transit legs —
+//! is then checked segment by segment against every zone and its margin.
 
 use std::collections::BinaryHeap;
 
@@ -24,8 +26,9 @@ use crate::terrain::{Map, Obstacle};
 
 use super::{CoverageReport, PlanError, Timings, ZigzagResult};
 
-/// Map cells between the blocked columns and the band ends.
-const BAND_CLEARANCE_CELLS: f64 = 3.0;
+/// Distance from the blocked columns to the band ends, in map cells: enough for the
+/// end's column (found by flooring) to be the free one.
+const BAND_INSET_CELLS: f64 = 0.01;
 
 /// What a plan with holes or no-fly zones reports about them.
 #[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize, ToSchema)]
@@ -110,19 +113,104 @@ pub fn prepare(mission: &Mission) -> Option<Exclusions> {
             });
         }
     }
-    let band_grown: Vec<Vec<[f64; 2]>> = mission
-        .no_fly
-        .iter()
-        .flat_map(|z| z.grown(plan_cell + BAND_CLEARANCE_CELLS * map.cell_size()))
-        .collect();
+    let zones: Vec<Vec<[f64; 2]>> = mission.no_fly.iter().flat_map(|z| z.grown(0.0)).collect();
     let holes: Vec<&[[f64; 2]]> = mission.holes.iter().map(|h| h.vertices()).collect();
+    let d = p.band_spacing_m;
+    let cut = if mission.no_fly.is_empty() {
+        Vec::new()
+    } else {
+        blocked_rings(&blocked, mission.area.vertices(), d)
+    };
     let region = Region::new(
         mission.area.vertices(),
         &holes,
-        &band_grown,
-        p.band_spacing_m,
+        &zones,
+        cut,
+        BAND_INSET_CELLS * map.cell_size(),
+        d,
     );
     Some(Exclusions { blocked, region })
+}
+
+/// Whether a column of `map` is free on some layer.
+fn free_column(map: &Map, i: usize, j: usize) -> bool {
+    map.blocked_layers(i, j) < map.layers()
+}
+
+/// Rings (even-odd) of the union of `map`'s columns blocked on every layer within
+/// `reach` of the bounding box of `area`: the squares of each row's runs, unioned.
+fn blocked_rings(map: &Map, area: &[[f64; 2]], reach: f64) -> Vec<Vec<[f64; 2]>> {
+    let c = map.cell_size();
+    let (lo, hi) = crate::terrain::map::bbox(area);
+    let span = |a: f64, b: f64, n: usize| {
+        let i0 = ((a - reach) / c).floor().max(0.0) as usize;
+        let i1 = (((b + reach) / c).ceil().max(0.0) as usize).min(n);
+        i0..i1
+    };
+    let (is, js) = (
+        span(lo[0], hi[0], map.width()),
+        span(lo[1], hi[1], map.height()),
+    );
+    let mut runs = Vec::new();
+    for j in js {
+        let mut i = is.start;
+        while i < is.end {
+            if free_column(map, i, j) {
+                i += 1;
+                continue;
+            }
+            let start = i;
+            while i < is.end && !free_column(map, i, j) {
+                i += 1;
+            }
+            let (x0, x1, y0, y1) = (
+                start as f64 * c,
+                i as f64 * c,
+                j as f64 * c,
+                (j + 1) as f64 * c,
+            );
+            runs.push(geo_polygon(&[[x0, y0], [x1, y0], [x1, y1], [x0, y1]]));
+        }
+    }
+    if runs.is_empty() {
+        return Vec::new();
+    }
+    rings_of(&geo::unary_union(&runs))
+}
+
+/// Whether the segment a–b passes over a column of `map` blocked on every layer
+/// (sampled every eighth of a cell).
+fn crosses_blocked(map: &Map, a: [f64; 2], b: [f64; 2]) -> bool {
+    let c = map.cell_size();
+    let n = (crate::geometry::dist2(a, b) / (c / 8.0)).ceil().max(1.0) as usize;
+    (0..=n).any(|k| {
+        let t = k as f64 / n as f64;
+        let (x, y) = (a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]));
+        let (i, j) = ((x / c).floor(), (y / c).floor());
+        i >= 0.0
+            && j >= 0.0
+            && (i as usize) < map.width()
+            && (j as usize) < map.height()
+            && !free_column(map, i as usize, j as usize)
+    })
+}
+
+/// A cell's band ends in flight order with each turn whose straight line crosses a
+/// blocked column replaced by the shortest path through the free ones.
+fn detoured(map: &Map, line: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let mut out = Vec::with_capacity(line.len());
+    for (k, &p) in line.iter().enumerate() {
+        if k % 2 == 0 && k > 0 && crosses_blocked(map, line[k - 1], p) {
+            if let Some(f) = Field::new(map, line[k - 1]) {
+                if f.distance(p).is_some() {
+                    let path = f.path(line[k - 1], p);
+                    out.extend_from_slice(&path[1..path.len() - 1]);
+                }
+            }
+        }
+        out.push(p);
+    }
+    out
 }
 
 /// Shortest 8-neighbour paths over the map's free columns (a column is free when
@@ -138,7 +226,7 @@ struct Field {
 impl Field {
     fn new(map: &Map, from: [f64; 2]) -> Option<Self> {
         let (w, h, c) = (map.width(), map.height(), map.cell_size());
-        let free = |i: usize, j: usize| map.blocked_layers(i, j) < map.layers();
+        let free = |i: usize, j: usize| free_column(map, i, j);
         let cell = |p: [f64; 2]| {
             let (i, j) = ((p[0] / c).floor(), (p[1] / c).floor());
             (i >= 0.0 && j >= 0.0 && (i as usize) < w && (j as usize) < h)
@@ -308,8 +396,9 @@ pub fn best_zigzag(
         } else {
             zigzag.push(line[0]);
         }
-        zigzag.extend_from_slice(&line[1..]);
-        pieces.push(line.clone());
+        let flown = detoured(&ex.blocked, line);
+        zigzag.extend_from_slice(&flown[1..]);
+        pieces.push(flown);
         bands.extend(line.chunks_exact(2).map(|w| Band {
             start: w[0],
             end: w[1],

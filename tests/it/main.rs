@@ -11,6 +11,7 @@ mod dem;
 mod detour;
 mod dockerfile;
 mod exclusions;
+mod exclusions_props;
 mod exports;
 mod fixtures;
 mod fleet;
