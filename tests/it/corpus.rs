@@ -16,6 +16,7 @@ use serde_json::{json, Value};
 use crate::api::{spawn_app_with, TestApp};
 
 mod dem;
+mod exclusions;
 mod replan;
 
 /// How a case's body is sent.
@@ -132,6 +133,7 @@ fn polygon(points: Value) -> Body {
 fn cases() -> Vec<Case> {
     let mut cases = base_cases();
     cases.extend(dem::cases());
+    cases.extend(exclusions::cases());
     cases
 }
 

@@ -282,3 +282,57 @@ fn geojson_qgc_and_kml_carry_the_zone_the_fences_and_the_uncovered_parts() {
     );
     assert_eq!(count("uncovered"), of("uncovered").len());
 }
+
+#[test]
+fn small_many_touching_and_edge_sharing_holes_are_planned_not_refused() {
+    let square = |x: f64, y: f64, s: f64| json!([[x, y], [x + s, y], [x + s, y + s], [x, y + s]]);
+    let thousand: Vec<Value> = (0..1000)
+        .map(|k| {
+            square(
+                200.0 + 8.0 * (k % 40) as f64,
+                200.0 + 8.0 * (k / 40) as f64,
+                2.0,
+            )
+        })
+        .collect();
+    let cases = [
+        (
+            "a hole smaller than a cell",
+            vec![square(400.0, 300.0, 5.0)],
+        ),
+        ("a thousand tiny holes", thousand),
+        // Two vertices on the outer ring's first edge, (150, 120)–(600, 140).
+        (
+            "a hole touching the outer ring",
+            vec![json!([[240, 124], [330, 128], [285, 200]])],
+        ),
+        (
+            "two holes sharing an edge",
+            vec![square(400.0, 250.0, 50.0), square(450.0, 250.0, 50.0)],
+        ),
+    ];
+    for (what, holes) in cases {
+        let n = holes.len();
+        let v = flat(json!({"holes": holes}));
+        let req: PlanRequest = serde_json::from_value(v.clone()).unwrap();
+        let r = plan_request(&req, &Limits::default(), &Control::new())
+            .unwrap_or_else(|e| panic!("{what}: refused: {e}"));
+        let e = r.exclusions.as_ref().unwrap();
+        // None of these holds a disc of one band's width: all flown over.
+        assert_eq!((e.holes, e.holes_overflown), (n, n), "{what}: {e:?}");
+        let rings: Vec<Vec<[f64; 2]>> = v["area"]["holes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(ring_of)
+            .collect();
+        let t = crate::exclusions_props::target(&ring_of(&v["area"]["polygon"]), &rings, &[]);
+        let by_bands = crate::exclusions_props::band_coverage(&t, &r.bands, 40.0);
+        assert!(by_bands >= 0.999, "{what}: the bands cover {by_bands:.4}");
+        assert!(
+            r.coverage.covered_fraction >= 0.96,
+            "{what}: {:?}",
+            r.coverage
+        );
+    }
+}
