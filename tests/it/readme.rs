@@ -394,3 +394,65 @@ fn the_readme_fleet_command_plans_what_it_shows() {
         }
     }
 }
+
+#[test]
+fn the_readme_no_fly_command_plans_what_it_shows() {
+    let readme = readme();
+    let heading = "## No-fly zones and holes";
+    let found = commands(&readme, heading);
+    let [command] = found.as_slice() else {
+        panic!("expected one command, found {found:?}");
+    };
+    assert!(command.contains("examples/paper_no_fly.json"), "{command}");
+    let out = Command::new("sh")
+        .args(["-c", &with_built_binary(command)])
+        .current_dir(root())
+        .stderr(Stdio::null())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "`{command}`: {}", out.status);
+    let result: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let shown = section(&readme, heading);
+    let e = &result["exclusions"];
+    for (name, v) in [
+        ("alpha_deg", &result["alpha_deg"]),
+        ("path_length_m", &result["path_length_m"]),
+        ("cells", &e["cells"]),
+        ("cells_unreachable", &e["cells_unreachable"]),
+        ("area_to_cover_m2", &e["area_to_cover_m2"]),
+        ("covered_m2", &e["covered_m2"]),
+        ("uncovered_m2", &e["uncovered_m2"]),
+        ("connection_length_m", &e["connection_length_m"]),
+        ("clear_of_no_fly", &e["clear_of_no_fly"]),
+    ] {
+        assert!(
+            shown.contains(&format!("\"{name}\": {v}")),
+            "the README shows {name} {v}"
+        );
+    }
+    // The prose's rounded figures, and a time of the same order as this run's.
+    let f = |k: &str| e[k].as_f64().unwrap();
+    for words in [
+        format!(
+            "{:.2} km long",
+            result["path_length_m"].as_f64().unwrap() / 1000.0
+        ),
+        format!("covers {:.0} m²", f("covered_m2")),
+        format!("{:.0} m² to cover", f("area_to_cover_m2")),
+        format!("{:.0} m² is left", f("uncovered_m2")),
+    ] {
+        let flat = shown.split_whitespace().collect::<Vec<_>>().join(" ");
+        assert!(flat.contains(&words), "the README says {words:?}");
+    }
+    let total = result["timings_ms"]["total"].as_f64().unwrap();
+    let said: f64 = shown
+        .split("\"total\": ")
+        .nth(1)
+        .and_then(|s| s.split(',').next())
+        .and_then(|s| s.trim().parse().ok())
+        .expect("the README shows timings_ms.total");
+    assert!(
+        (said / 20.0..said * 20.0).contains(&total),
+        "the README says {said} ms, this run took {total} ms"
+    );
+}
