@@ -23,6 +23,7 @@ RUN mkdir -p src benches \
  && echo 'fn main() {}' > benches/planner.rs \
  && echo 'fn main() {}' > benches/detour.rs \
  && echo 'fn main() {}' > benches/fleet.rs \
+ && echo 'fn main() {}' > benches/holes.rs \
  && cargo build --release --locked --bin fm2cover \
  && rm -rf src
 

@@ -473,19 +473,21 @@ pub fn report(
         }
     }
     let d = mission.params.band_spacing_m;
-    let mut out = MultiPolygon::new(vec![]);
-    for h in &mission.holes {
-        out = out.union(&MultiPolygon::new(vec![geo_polygon(h.vertices())]));
-    }
+    let mut parts: Vec<geo::Polygon> = mission
+        .holes
+        .iter()
+        .map(|h| geo_polygon(h.vertices()))
+        .collect();
     for z in &mission.no_fly {
-        for r in z.grown(0.0) {
-            out = out.union(&MultiPolygon::new(vec![geo_polygon(&r)]));
-        }
+        parts.extend(z.grown(0.0).iter().map(|r| geo_polygon(r)));
     }
+    let out: MultiPolygon = geo::unary_union(&parts);
     let target = MultiPolygon::new(vec![geo_polygon(mission.area.vertices())]).difference(&out);
+    // The dense path simplified by 5 cm first: its buffer costs time in its points,
+    // and 5 cm moves the footprint's area by well under a square metre per 10 m.
     let path = lines.first().cloned().unwrap_or_default();
-    let footprint: MultiPolygon =
-        LineString::from(path.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>()).buffer(d / 2.0);
+    let path = LineString::from(path.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>());
+    let footprint: MultiPolygon = geo::Simplify::simplify(&path, 0.05).buffer(d / 2.0);
     let covered = target.intersection(&footprint);
     let mut uncovered = target.difference(&footprint);
     uncovered.0.retain(|p| p.unsigned_area() >= 1.0);

@@ -216,13 +216,11 @@ pub(crate) fn plan_along_with(
         }
         None => None,
     };
-    let (area_m2, covered_fraction) =
-        coverage::footprint_coverage(area.vertices(), &xy, p.band_spacing_m / 2.0, control)?;
     let (area_m2, covered_fraction) = match &exclusions {
         Some(e) if e.area_to_cover_m2 > 0.0 => {
             (e.area_to_cover_m2, e.covered_m2 / e.area_to_cover_m2)
         }
-        _ => (area_m2, covered_fraction),
+        _ => coverage::footprint_coverage(area.vertices(), &xy, p.band_spacing_m / 2.0, control)?,
     };
     let path_length_m = crate::geometry::length3(&path.points);
     let metrics = elapsed_ms(t);
