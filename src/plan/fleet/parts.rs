@@ -254,8 +254,8 @@ pub(crate) mod tests {
         serde_json::from_str(text).unwrap()
     }
 
-    /// Timings are measured, not planned: zeroed on both sides.
-    fn without_timings(mut v: serde_json::Value) -> serde_json::Value {
+    /// A plan's JSON without its measured times (timings are measured, not planned).
+    pub(crate) fn without_timings(mut v: serde_json::Value) -> serde_json::Value {
         fn strip(v: &mut serde_json::Value) {
             match v {
                 serde_json::Value::Object(m) => {

@@ -102,23 +102,9 @@ async fn wait_terminal(jobs: &Jobs, id: Uuid, limit: Duration) -> JobSnapshot {
 
 /// The in-process plan's JSON and the job's, without the measured times.
 fn same_plan(a: &PlanResult, b: &PlanResult) {
-    fn strip(v: &mut serde_json::Value) {
-        match v {
-            serde_json::Value::Object(m) => {
-                m.remove("timings_ms");
-                m.remove("time_ms");
-                m.values_mut().for_each(strip);
-            }
-            serde_json::Value::Array(a) => a.iter_mut().for_each(strip),
-            _ => {}
-        }
-    }
-    let (mut a, mut b) = (
-        serde_json::to_value(a).unwrap(),
-        serde_json::to_value(b).unwrap(),
-    );
-    strip(&mut a);
-    strip(&mut b);
+    use crate::plan::fleet::parts::tests::without_timings;
+    let a = without_timings(serde_json::to_value(a).unwrap());
+    let b = without_timings(serde_json::to_value(b).unwrap());
     assert!(a == b, "the spread plan differs from the in-process one");
 }
 

@@ -55,9 +55,9 @@ fn brute_force(layout: &Layout, vehicles: &[Vehicle], order: &[usize]) -> f64 {
     }
 }
 
-#[test]
-fn the_split_is_the_least_longest_of_every_contiguous_split_and_above_its_bound() {
-    let fleets = [
+/// Two vehicles at opposite corners, three of unequal speeds, four sharing a home.
+fn fleets() -> [Vec<Vehicle>; 3] {
+    [
         vec![vehicle([100.0, 100.0], 10.0), vehicle([900.0, 700.0], 10.0)],
         vec![
             vehicle([100.0, 100.0], 8.0),
@@ -65,8 +65,12 @@ fn the_split_is_the_least_longest_of_every_contiguous_split_and_above_its_bound(
             vehicle([900.0, 700.0], 10.0),
         ],
         vec![vehicle([560.0, 500.0], 10.0); 4],
-    ];
-    for vehicles in &fleets {
+    ]
+}
+
+#[test]
+fn the_split_is_the_least_longest_of_every_contiguous_split_and_above_its_bound() {
+    for vehicles in &fleets() {
         for alpha in [0.0, 17.3, 90.0, 133.0] {
             let layout = Layout::new(&CONCAVE, alpha, 40.0).unwrap();
             let s = split(&layout, vehicles).unwrap();
@@ -204,16 +208,7 @@ fn optimum_any_assignment(layout: &Layout, vehicles: &[Vehicle]) -> f64 {
 
 #[test]
 fn the_whole_band_bound_is_its_enumeration_and_below_every_whole_band_split() {
-    let fleets = [
-        vec![vehicle([100.0, 100.0], 10.0), vehicle([900.0, 700.0], 10.0)],
-        vec![
-            vehicle([100.0, 100.0], 8.0),
-            vehicle([550.0, 150.0], 12.0),
-            vehicle([900.0, 700.0], 10.0),
-        ],
-        vec![vehicle([560.0, 500.0], 10.0); 4],
-    ];
-    for vehicles in &fleets {
+    for vehicles in &fleets() {
         for alpha in [0.0, 17.3, 90.0, 133.0] {
             let layout = Layout::new(&CONCAVE, alpha, 40.0).unwrap();
             let s = split(&layout, vehicles).unwrap();
